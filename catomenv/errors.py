@@ -1,0 +1,35 @@
+"""Exceptions with messages meant for users: each names the parameter and what is allowed."""
+
+from __future__ import annotations
+
+
+class CatomenvError(Exception):
+    """Base of every error catomenv raises on purpose (the CLI prints it without a traceback)."""
+
+
+class ConfigError(CatomenvError, ValueError):
+    """A configuration value, keyword argument or action is out of its allowed range or unknown."""
+
+
+class InstabilityError(CatomenvError, RuntimeError):
+    """The simulation went unstable (NaN, inf or runaway kinetic energy).
+
+    Attributes
+    ----------
+    step : int
+        DEM step at which the watchdog fired.
+    body : int
+        Index of the offending body (-1 when the quantity is global).
+    quantity : str
+        What was found non-finite or out of bounds, e.g. ``"velocity"``.
+    """
+
+    def __init__(self, message: str, step: int = -1, body: int = -1, quantity: str = ""):
+        super().__init__(message)
+        self.step = step
+        self.body = body
+        self.quantity = quantity
+
+
+class WedgedError(CatomenvError):
+    """A quasi-static program could not proceed because the structure is wedged by friction."""

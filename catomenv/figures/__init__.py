@@ -1,0 +1,1 @@
+"""One module per reproducible paper figure (``catomenv reproduce figNN``)."""
