@@ -1,0 +1,219 @@
+"""Evaluate the fixed schedule, random, hand-coded and trained policies on the same scenes.
+
+Usage::
+
+    python agents/evaluate.py configs/eval_pump.yaml [--seeds 0,1,2,3,4] [--out DIR]
+                                                     [--policy NAME=SPEC ...]
+
+Config keys: ``env_id``, ``env_kwargs``, ``seeds`` (list, at least 5 by default),
+``policies`` (mapping name -> spec), ``out``. A spec is ``fixed``, ``random``, a YAML
+schedule path (:func:`catomenv.baselines.load_schedule`), or ``ppo:PATH`` / ``sac:PATH``
+for a Stable-Baselines3 model file. Every policy is run through the same loop with
+``predict(obs, deterministic=True)``; episode ``k`` of every policy uses ``reset(seed=
+seeds[k])`` (the random policy is seeded with the same seed).
+
+Per episode (then mean and standard deviation over seeds):
+
+* ``force`` -- mean lifting force per active module over the episode, in tau/r
+  (``info["force_per_module"]`` of every step);
+* ``min_cycle_force`` -- the minimum force per module within each complete cycle of 2r of
+  elongation, averaged over cycles, in tau/r (what limits a payload, Sec. 4.4);
+* ``eta`` -- W_out / W_in, Eq. (8): W_out = sum of the useful work (F dH for push, P dH
+  when the payload moved for lift), W_in = sum of ``info["torque_work"]``;
+* ``return`` -- sum of rewards; ``steps`` -- episode length.
+
+Writes ``<out>/eval.csv``, ``<out>/eval.md`` (the table), ``<out>/eval.png`` (bars of the
+force with error bars, and force per module versus elongation for the first seed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import sys
+
+import numpy as np
+import yaml
+
+METRICS = ("force", "min_cycle_force", "eta", "return", "steps")
+
+
+def load_policy(spec: str, seed: int):
+    """A policy object with ``predict`` from a spec (see module docstring)."""
+    from catomenv.baselines import make_policy
+    from catomenv.errors import ConfigError
+
+    if spec.startswith(("ppo:", "sac:")):
+        algo, path = spec.split(":", 1)
+        if not os.path.exists(path):
+            raise ConfigError(f"model file {path!r} not found (train it with agents/train.py)")
+        from stable_baselines3 import PPO, SAC
+
+        return {"ppo": PPO, "sac": SAC}[algo].load(path, device="cpu")
+    return make_policy(spec, seed)
+
+
+def run_episode(env, policy, seed: int) -> dict:
+    """One episode; returns the metrics of the module docstring and the force curve."""
+    b = env.unwrapped.backend
+    unit = b.tau / b.r
+    obs, info = env.reset(seed=seed)
+    H_start = info["elongation"]
+    task = env.unwrapped.opts["task"]
+    payload = env.unwrapped.opts["payload"]
+    forces, elong, ret, w_in, w_out = [], [], 0.0, 0.0, 0.0
+    H_prev = H_start
+    while True:
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, r, term, trunc, info = env.step(action)
+        ret += r
+        forces.append(info["force_per_module"] / unit)
+        elong.append(info["elongation"])
+        dH = info["elongation"] - H_prev
+        H_prev = info["elongation"]
+        w_out += (payload if task == "lift" else info["force"]) * dH
+        w_in += info["torque_work"]
+        if term or trunc:
+            break
+    f = np.asarray(forces)
+    e = np.asarray(elong)
+    cyc = np.floor((e - H_start) / b.cycle + 1e-9).astype(int)
+    n_full = int(np.floor((e[-1] - H_start) / b.cycle + 1e-9))
+    mins = [f[cyc == c].min() for c in range(n_full) if np.any(cyc == c)]
+    return {
+        "force": float(f.mean()),
+        "min_cycle_force": float(np.mean(mins)) if mins else float(f.min()),
+        "eta": float(w_out / w_in) if w_in > 0 else float("nan"),
+        "return": float(ret),
+        "steps": len(f),
+        "curve": (e / b.r, f),
+    }
+
+
+def evaluate(env_id: str, env_kwargs: dict, policies: dict, seeds: list[int]) -> dict:
+    """Run every policy over every seed; returns {name: {"episodes": [...], metric stats}}."""
+    import gymnasium as gym
+
+    import catomenv  # noqa: F401
+
+    results = {}
+    for name, spec in policies.items():
+        env = gym.make(env_id, **env_kwargs)
+        eps = []
+        for s in seeds:
+            pol = load_policy(spec, s)
+            eps.append(run_episode(env, pol, s))
+        env.close()
+        res = {"episodes": eps, "spec": spec}
+        for m in METRICS:
+            v = np.array([ep[m] for ep in eps], dtype=float)
+            res[m] = (float(np.mean(v)), float(np.std(v)))
+        results[name] = res
+    return results
+
+
+def table_markdown(results: dict, title: str = "") -> str:
+    head = (
+        "| policy | force/module (tau/r) | min force/cycle (tau/r) | eta | return | steps |\n"
+        "|---|---|---|---|---|---|\n"
+    )
+    rows = []
+    for name, r in results.items():
+        cells = [f"{r[m][0]:.4g} ± {r[m][1]:.2g}" for m in METRICS[:4]]
+        rows.append(f"| {name} | " + " | ".join(cells) + f" | {r['steps'][0]:.0f} |")
+    return (f"{title}\n\n" if title else "") + head + "\n".join(rows) + "\n"
+
+
+def write_outputs(results: dict, out: str, title: str) -> None:
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, "eval.csv"), "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["policy", "spec"] + [f"{m}_{s}" for m in METRICS for s in ("mean", "std")])
+        for name, r in results.items():
+            w.writerow([name, r["spec"]] + [x for m in METRICS for x in r[m]])
+    md = table_markdown(results, title)
+    with open(os.path.join(out, "eval.md"), "w") as fh:
+        fh.write(md)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    names = list(results)
+    a1.bar(
+        names,
+        [results[n]["force"][0] for n in names],
+        yerr=[results[n]["force"][1] for n in names],
+        capsize=4,
+        color="tab:blue",
+        label="mean",
+    )
+    a1.bar(
+        names,
+        [results[n]["min_cycle_force"][0] for n in names],
+        width=0.4,
+        color="tab:orange",
+        label="min per cycle",
+    )
+    a1.set_ylabel("lifting force per module (tau/r)")
+    a1.legend()
+    a1.set_title(title)
+    for n in names:
+        x, f = results[n]["episodes"][0]["curve"]
+        a2.plot(x, f, label=n)
+    a2.set_xlabel("elongation dH / r")
+    a2.set_ylabel("force per module (tau/r)")
+    a2.legend()
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "eval.png"), dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    from catomenv.errors import CatomenvError, ConfigError
+    from catomenv.validation import check_keys
+
+    p = argparse.ArgumentParser(description="Evaluate policies on a catomenv env")
+    p.add_argument("config", help="YAML config, e.g. configs/eval_pump.yaml")
+    p.add_argument("--seeds", default=None, help="comma list, overrides the config")
+    p.add_argument("--out", default=None, help="output directory")
+    p.add_argument(
+        "--policy", action="append", default=[], metavar="NAME=SPEC", help="add or replace a policy"
+    )
+    a = p.parse_args(argv)
+    try:
+        with open(a.config) as fh:
+            cfg = yaml.safe_load(fh) or {}
+        check_keys(a.config, cfg, ("env_id", "env_kwargs", "seeds", "policies", "out", "title"))
+        seeds = (
+            [int(s) for s in a.seeds.split(",")]
+            if a.seeds
+            else list(cfg.get("seeds", [0, 1, 2, 3, 4]))
+        )
+        if len(seeds) < 1:
+            raise ConfigError("seeds must not be empty")
+        policies = dict(cfg.get("policies") or {"fixed": "fixed", "random": "random"})
+        for item in a.policy:
+            if "=" not in item:
+                raise ConfigError(f"--policy {item!r} must be NAME=SPEC")
+            k, v = item.split("=", 1)
+            policies[k] = v
+        out = a.out or cfg.get("out") or os.path.join("out", "eval", "run")
+        title = cfg.get("title", cfg["env_id"])
+        results = evaluate(cfg["env_id"], dict(cfg.get("env_kwargs") or {}), policies, seeds)
+        write_outputs(results, out, title)
+    except CatomenvError as exc:
+        print(f"evaluate: error: {exc}", file=sys.stderr)
+        return 2
+    print(table_markdown(results, f"{title} (seeds {seeds})"))
+    print(f"wrote {out}/eval.csv, eval.md, eval.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+
+
+__all__ = ["evaluate", "run_episode", "table_markdown", "write_outputs", "load_policy"]

@@ -1,0 +1,228 @@
+"""Baseline policies with SB3's interface ``predict(obs, deterministic=True) -> (action, state)``.
+
+So one evaluation loop (``agents/evaluate.py``) runs all of them and trained SB3 models.
+All work on the flat Box observation / action of the Gymnasium envs (single or batched:
+an obs of shape ``(n_obs,)`` gives an action ``(2 n,)``, an obs ``(k, n_obs)`` gives
+``(k, 2 n)``); the number of active modules is read from the obs length
+(``n_obs = 7 n + 6``, see :mod:`catomenv.envs.core`).
+
+* :class:`FixedSchedule`: the paper's schedule (Sec. 3.2-3.3): every active module at
+  +tau in its rolling direction, highest-index reconnection (the all-ones action).
+* :class:`RandomPolicy`: uniform actions in [-1, 1] from its own seeded generator.
+* :class:`CallableSchedule`: your own hand-coded schedule as a Python callable
+  ``fn(modules, globals) -> (u_tau, u_rec)`` where ``modules`` is the (n, 7) feature
+  table and ``globals`` the 6 globals (both documented in catomenv.envs.core), and
+  ``u_tau``, ``u_rec`` are arrays (n,) or scalars in [-1, 1].
+* :class:`RuleSchedule`: a schedule of per-module rules (torque and reconnection by phase
+  and status), usually loaded from YAML with :func:`load_schedule`. Format::
+
+      name: my-schedule
+      rules:                    # first matching rule wins, per module
+        - when:                 # all conditions optional
+            status: [engaged]   # any of engaged, stuck, released, deactivated
+            phase: [0.8, 1.0]   # normalised phase interval [lo, hi)
+            attachment: [0, 1]  # normalised attachment interval [lo, hi]
+            cycle_phase: [0, 1] # global (dH mod 2r)/2r interval [lo, hi)
+          torque: 0.0           # u_tau in [-1, 1]
+          reconnect: index      # index | hold | release
+        - torque: 1.0           # a rule without 'when' matches everything
+          reconnect: index
+
+  ``configs/schedules/paper_positive_work.yaml`` ships a variant of the paper's rule:
+  no torque close to the alignment point, where a module's local efficiency
+  f_I(h, mu) / f_I(h, 0) is low, so the torque only acts where it does net positive work
+  at an energy weight of about 0.5.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from .errors import ConfigError
+from .validation import check_keys, check_real
+
+N_MOD = 7
+N_GLOB = 6
+STATUS_NAMES = {"engaged": 3, "stuck": 4, "released": 5, "deactivated": 6}
+RECONNECT_U = {"index": 1.0, "hold": 0.0, "release": -1.0}
+
+
+def _n_active(n_obs: int) -> int:
+    n, rem = divmod(n_obs - N_GLOB, N_MOD)
+    if rem or n < 1:
+        raise ConfigError(f"observation length {n_obs} is not 7 n + 6 for any n >= 1")
+    return n
+
+
+class Policy:
+    """Base: ``predict`` maps one obs (n_obs,) or a batch (k, n_obs) to actions."""
+
+    name = "policy"
+
+    def act(self, obs: np.ndarray) -> np.ndarray:  # one obs -> (2n,)
+        raise NotImplementedError
+
+    def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
+        o = np.asarray(obs, dtype=np.float32)
+        if o.ndim == 1:
+            return self.act(o).astype(np.float32), state
+        return np.stack([self.act(row) for row in o]).astype(np.float32), state
+
+
+class FixedSchedule(Policy):
+    """The paper's fixed schedule: u_tau = +1 (torque +tau), u_rec = +1 (index rule)."""
+
+    name = "fixed"
+
+    def act(self, obs):
+        return np.ones(2 * _n_active(obs.shape[-1]), dtype=np.float32)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
+        o = np.asarray(obs)
+        n = _n_active(o.shape[-1])
+        return np.ones(o.shape[:-1] + (2 * n,), dtype=np.float32), state
+
+
+class RandomPolicy(Policy):
+    """Uniform random actions in [-1, 1] (own generator, seeded by ``seed``)."""
+
+    name = "random"
+
+    def __init__(self, seed: int | None = 0):
+        self.rng = np.random.default_rng(seed)
+
+    def act(self, obs):
+        n = _n_active(obs.shape[-1])
+        return self.rng.uniform(-1.0, 1.0, size=2 * n).astype(np.float32)
+
+
+class CallableSchedule(Policy):
+    """A user schedule ``fn(modules (n, 7), globals (6,)) -> (u_tau, u_rec)``."""
+
+    def __init__(self, fn: Callable, name: str = "callable"):
+        if not callable(fn):
+            raise ConfigError("CallableSchedule needs a callable fn(modules, globals)")
+        self.fn = fn
+        self.name = name
+
+    def act(self, obs):
+        n = _n_active(obs.shape[-1])
+        modules = obs[: N_MOD * n].reshape(n, N_MOD)
+        glob = obs[N_MOD * n :]
+        u_tau, u_rec = self.fn(modules, glob)
+        out = np.empty(2 * n, dtype=np.float32)
+        out[0::2] = np.broadcast_to(np.asarray(u_tau, dtype=np.float32), (n,))
+        out[1::2] = np.broadcast_to(np.asarray(u_rec, dtype=np.float32), (n,))
+        if not np.all(np.isfinite(out)):
+            raise ConfigError(f"schedule {self.name!r} returned NaN or inf")
+        return out
+
+
+def _interval(where: str, v) -> tuple[float, float]:
+    if not isinstance(v, (list, tuple)) or len(v) != 2:
+        raise ConfigError(f"{where} must be a [lo, hi] pair, got {v!r}")
+    lo, hi = check_real(f"{where}[0]", v[0]), check_real(f"{where}[1]", v[1])
+    if hi < lo:
+        raise ConfigError(f"{where} = {v!r} needs lo <= hi")
+    return lo, hi
+
+
+class RuleSchedule(Policy):
+    """Per-module rules by status and phase (see the module docstring for the format)."""
+
+    def __init__(self, spec: dict):
+        if not isinstance(spec, dict):
+            raise ConfigError("a schedule spec must be a mapping with 'rules'")
+        check_keys("schedule", spec, ("name", "rules", "description"))
+        self.name = str(spec.get("name", "rules"))
+        rules = spec.get("rules")
+        if not isinstance(rules, list) or not rules:
+            raise ConfigError("schedule 'rules' must be a non-empty list")
+        self.rules = []
+        for j, rule in enumerate(rules):
+            where = f"schedule rules[{j}]"
+            if not isinstance(rule, dict):
+                raise ConfigError(f"{where} must be a mapping")
+            check_keys(where, rule, ("when", "torque", "reconnect"))
+            when = rule.get("when", {}) or {}
+            check_keys(f"{where}.when", when, ("status", "phase", "attachment", "cycle_phase"))
+            status = when.get("status")
+            if status is not None:
+                status = [status] if isinstance(status, str) else list(status)
+                bad = [s for s in status if s not in STATUS_NAMES]
+                if bad:
+                    raise ConfigError(
+                        f"{where}.when.status {bad} unknown; allowed {sorted(STATUS_NAMES)}"
+                    )
+            cond = {
+                "status": None if status is None else [STATUS_NAMES[s] for s in status],
+                "phase": _interval(f"{where}.when.phase", when["phase"])
+                if "phase" in when
+                else None,
+                "attachment": _interval(f"{where}.when.attachment", when["attachment"])
+                if "attachment" in when
+                else None,
+                "cycle_phase": _interval(f"{where}.when.cycle_phase", when["cycle_phase"])
+                if "cycle_phase" in when
+                else None,
+            }
+            torque = check_real(f"{where}.torque", rule.get("torque", 1.0), -1.0, 1.0)
+            rec = rule.get("reconnect", "index")
+            if rec not in RECONNECT_U:
+                raise ConfigError(
+                    f"{where}.reconnect = {rec!r} not allowed; choose one of {list(RECONNECT_U)}"
+                )
+            self.rules.append((cond, torque, RECONNECT_U[rec]))
+
+    def act(self, obs):
+        n = _n_active(obs.shape[-1])
+        m = obs[: N_MOD * n].reshape(n, N_MOD)
+        cyc = float(obs[N_MOD * n + 1])
+        u_tau = np.zeros(n, dtype=np.float32)
+        u_rec = np.zeros(n, dtype=np.float32)  # default when no rule matches: 0 torque, hold
+        done = np.zeros(n, dtype=bool)
+        for cond, torque, rec in self.rules:
+            ok = ~done
+            if cond["status"] is not None:
+                ok &= np.any(m[:, cond["status"]] > 0.5, axis=1)
+            if cond["phase"] is not None:
+                lo, hi = cond["phase"]
+                ok &= (m[:, 0] >= lo) & (m[:, 0] < hi)
+            if cond["attachment"] is not None:
+                lo, hi = cond["attachment"]
+                ok &= (m[:, 1] >= lo) & (m[:, 1] <= hi)
+            if cond["cycle_phase"] is not None:
+                lo, hi = cond["cycle_phase"]
+                ok &= lo <= cyc < hi
+            u_tau[ok] = torque
+            u_rec[ok] = rec
+            done |= ok
+        out = np.empty(2 * n, dtype=np.float32)
+        out[0::2] = u_tau
+        out[1::2] = u_rec
+        return out
+
+
+def load_schedule(path) -> RuleSchedule:
+    """A :class:`RuleSchedule` from a YAML file (format in the module docstring)."""
+    import yaml
+
+    try:
+        with open(path) as fh:
+            spec = yaml.safe_load(fh)
+    except OSError as exc:
+        raise ConfigError(f"cannot read schedule {path!r}: {exc}") from None
+    return RuleSchedule(spec)
+
+
+def make_policy(name: str, seed: int | None = 0) -> Policy:
+    """``"fixed"``, ``"random"`` or a path to a YAML schedule."""
+    if name == "fixed":
+        return FixedSchedule()
+    if name == "random":
+        return RandomPolicy(seed)
+    if str(name).endswith((".yaml", ".yml")):
+        return load_schedule(name)
+    raise ConfigError(f"policy {name!r} unknown; use 'fixed', 'random' or a YAML schedule path")

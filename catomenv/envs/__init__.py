@@ -1,0 +1,1 @@
+"""Gymnasium and PettingZoo environments of catom actuators (see catomenv.envs.core)."""

@@ -1,0 +1,124 @@
+"""PettingZoo ``ParallelEnv``: one permanent agent per active catom, shared reward.
+
+``catomenv.parallel_env(scene="square" | "pump" | "primitive", **kwargs)`` takes the same
+kwargs as the Gymnasium envs (``action_format`` must stay "box").
+
+* Agents ``"catom_0" .. "catom_{n-1}"`` in the backend's module order; all present from
+  reset to the end of the episode, then removed together (they never come back before the
+  next reset). A deactivated module's agent stays and its action is a no-op.
+* Action of each agent: ``Box(-1, 1, (2,), float32)`` = (u_tau, u_rec) of its module,
+  decoded as in the Gymnasium env.
+* Local observation: ``Box(-1, 1, (14,), float32)`` = the agent's 7 module features, the
+  6 globals, and its position in the module order ``i / max(n - 1, 1)`` (so that a
+  parameter-shared policy can tell modules apart).
+* Reward: the env's reward, shared by every agent; ``infos[agent]`` carries the env's info.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from ..errors import ConfigError
+from .core import N_GLOBAL_FEATURES, N_MODULE_FEATURES, CatomEnv
+
+N_LOCAL = N_MODULE_FEATURES + N_GLOBAL_FEATURES + 1
+
+
+def _env_class(scene: str) -> type[CatomEnv]:
+    from .primitive import PrimitiveMIEnv
+    from .pump import PumpActuatorEnv
+    from .square import SquareActuatorEnv
+
+    classes = {"square": SquareActuatorEnv, "pump": PumpActuatorEnv, "primitive": PrimitiveMIEnv}
+    if scene not in classes:
+        raise ConfigError(f"scene = {scene!r} is not allowed; choose one of {list(classes)}")
+    return classes[scene]
+
+
+class CatomParallelEnv(ParallelEnv):
+    """Multi-agent view of one actuator env (see module docstring)."""
+
+    metadata = {
+        "name": "catomenv_parallel_v0",
+        "render_modes": ["rgb_array"],
+        "is_parallelizable": True,
+    }
+
+    def __init__(self, scene: str = "square", render_mode: str | None = None, **kwargs):
+        if kwargs.get("action_format", "box") != "box":
+            raise ConfigError("parallel_env needs action_format='box'")
+        self.env = _env_class(scene)(render_mode=render_mode, **kwargs)
+        self.render_mode = render_mode
+        n = self.env.n_active
+        self.possible_agents = [f"catom_{i}" for i in range(n)]
+        self.agents: list[str] = []
+        self._obs_space = spaces.Box(-1.0, 1.0, shape=(N_LOCAL,), dtype=np.float32)
+        self._act_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self._pos = (np.arange(n) / max(n - 1, 1)).astype(np.float32)
+        self._action = np.zeros(2 * n, dtype=np.float32)
+        self._last_obs = np.zeros(self.env.observation_space.shape, dtype=np.float32)
+
+    @functools.cache  # noqa: B019 - same space object on every call
+    def observation_space(self, agent):
+        return self._obs_space
+
+    @functools.cache  # noqa: B019
+    def action_space(self, agent):
+        return self._act_space
+
+    def _split(self, obs: np.ndarray) -> dict:
+        n = self.env.n_active
+        rows = obs[: N_MODULE_FEATURES * n].reshape(n, N_MODULE_FEATURES)
+        g = obs[N_MODULE_FEATURES * n :]
+        out = {}
+        for i, a in enumerate(self.possible_agents):
+            local = np.empty(N_LOCAL, dtype=np.float32)
+            local[:N_MODULE_FEATURES] = rows[i]
+            local[N_MODULE_FEATURES:-1] = g
+            local[-1] = self._pos[i]
+            out[a] = local
+        return out
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._last_obs = obs
+        self.agents = list(self.possible_agents)
+        return self._split(obs), {a: dict(info) for a in self.agents}
+
+    def step(self, actions: dict):
+        if not self.agents:
+            raise ConfigError("step() called after the episode ended; call reset()")
+        self._action[:] = 0.0
+        for i, a in enumerate(self.possible_agents):
+            if a in actions:
+                self._action[2 * i : 2 * i + 2] = np.asarray(actions[a], dtype=np.float32)
+        obs, rew, term, trunc, info = self.env.step(self._action)
+        self._last_obs = obs
+        agents = self.agents
+        observations = self._split(obs)
+        rewards = {a: rew for a in agents}
+        terminations = {a: term for a in agents}
+        truncations = {a: trunc for a in agents}
+        infos = {a: dict(info) for a in agents}
+        if term or trunc:
+            self.agents = []
+        return observations, rewards, terminations, truncations, infos
+
+    def render(self):
+        return self.env.render()
+
+    def close(self):
+        self.env.close()
+
+    def state(self) -> np.ndarray:
+        """The full Gymnasium observation of the scene (for centralised critics)."""
+        return self._last_obs.copy()
+
+
+def parallel_env(scene: str = "square", **kwargs) -> CatomParallelEnv:
+    """``ParallelEnv`` of ``scene`` with the Gymnasium env's kwargs (see module docstring)."""
+    return CatomParallelEnv(scene=scene, **kwargs)

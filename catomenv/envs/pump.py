@@ -1,0 +1,36 @@
+"""``catomenv/PumpActuator-v0``: the pump actuator with counter-rotating modules (M-III)."""
+
+from __future__ import annotations
+
+from .core import COMMON_DOC, CatomEnv
+
+
+class PumpActuatorEnv(CatomEnv):
+    __doc__ = (
+        """Pump actuator with counter-rotating modules (Sec. 2.3.2, Figs. 5-6): a single
+    column of ``N_z`` active modules (module 0 at the bottom, ``N_z - 1`` pushes the wall).
+
+    ## Description
+
+    Consecutive modules are attached to opposite walls and rotate in opposite directions
+    (mechanism M-III); forces accumulate up the column (Eq. (25)) and the top module pushes
+    the wall, ``F = f_III(h)`` of Eq. (26) with ``h`` of Eq. (7) and each module's own
+    torque in Eq. (25). With the all-ones action the wall force is exactly Eq. (6)
+    (``catomenv.analytic.pump_force``). A module cut off from the wall (it or a module
+    above it stuck or released) contributes nothing and does no work. The column never
+    deactivates: the episode's full extension is ``n_cycles`` cycles of 2r.
+"""
+        + COMMON_DOC
+        + """
+    ## Scene Arguments
+
+    * ``Nz`` (1-512, default 10), ``n_cycles`` (stroke in cycles of 2r, 1-10000, default 2).
+    * ``mu`` ([0, 0.3], default 0.04; below 0.316 no wedging, Appendix A.2.1), ``E`` (Pa,
+      ignored by the analytic fidelity), ``r`` (m), ``tau`` (N m), ``force_cap``.
+
+    ## Version History
+
+    * v0: first version (analytic fidelity; elastic by name when present).
+    """
+    )
+    scene = "pump"

@@ -1,0 +1,132 @@
+"""Natively vectorised envs: ``gym.make_vec(id, n, vectorization_mode="vector_entry_point")``.
+
+All copies live in one :class:`~catomenv.fidelity.analytic_backend.AnalyticBackend` with
+``n_envs = num_envs`` and are stepped by one ``@njit`` call per step. Semantics equal
+``num_envs`` single envs made with the same kwargs, sub-env ``i`` seeded with
+``seed + i``; autoreset is Gymnasium's default NEXT_STEP (the step after an episode ends
+resets that sub-env, ignoring its action, and returns its reset observation with reward 0).
+Only fidelities with a batched kernel (``analytic``) are supported.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from ..errors import ConfigError
+from ..fidelity.analytic_backend import all_finite
+from ..validation import check_int
+from .core import action_space, finish_options, observation_space, parse_env_kwargs
+
+
+class CatomVectorEnv(VectorEnv):
+    """``num_envs`` copies of one scene stepped together (see module docstring)."""
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        scene: str,
+        num_envs: int = 1,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+        **kwargs,
+    ):
+        from ..fidelity.analytic_backend import AnalyticBackend
+
+        if render_mode is not None:
+            raise ConfigError("render_mode is not supported by the native vector env; use None")
+        self.num_envs = check_int("num_envs", num_envs, 1, 1 << 22)
+        o, scene_kw = parse_env_kwargs(scene, kwargs)
+        if max_episode_steps is not None:
+            o["_max_steps"] = max_episode_steps
+        if o["fidelity"] != "analytic":
+            raise ConfigError(
+                f"the native vector env supports fidelity='analytic' only, got "
+                f"{o['fidelity']!r}; use vectorization_mode='sync'"
+            )
+        if o["action_format"] != "box":
+            raise ConfigError("the native vector env supports action_format='box' only")
+        self.backend = b = AnalyticBackend(scene, n_envs=self.num_envs, **scene_kw)
+        self.opts = o = finish_options(o, b)
+        b.configure_task(
+            o["task"], o["dH"], o["payload"], o["w_energy"], o["max_steps"], o["stall_limit"]
+        )
+        self.scene = scene
+        self.n_active = b.n_active
+        self.single_observation_space = observation_space(b.n_active)
+        self.single_action_space = action_space(b.n_active)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.render_mode = None
+        self._act = np.zeros((self.num_envs, 2 * b.n_active))
+        self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
+        self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
+
+    def _reset_mask(self, mask: np.ndarray) -> None:
+        """Reset the sub-envs in ``mask`` (one kernel call; start drawn per sub-env rng)."""
+        o, b = self.opts, self.backend
+        H0 = np.zeros(self.num_envs)
+        if o["random_start"]:
+            for e in np.flatnonzero(mask):
+                k = int(self._rngs[e].integers(0, o["steps_per_cycle"]))
+                H0[e] = min(k * o["dH"], 0.999 * b.stroke)
+        b.reset_copies(mask, H0)
+
+    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        if seed is not None:
+            seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else seed
+            if len(seeds) != self.num_envs:
+                raise ConfigError(f"seed list needs {self.num_envs} entries, got {len(seeds)}")
+            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+            self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
+        self._reset_mask(np.ones(self.num_envs, dtype=np.bool_))
+        self._autoreset[:] = False
+        return self.backend.obs.copy(), {}
+
+    def step(self, actions):
+        a = np.asarray(actions)
+        if a.shape != self._act.shape:
+            raise ConfigError(f"actions must have shape {self._act.shape}, got {a.shape}")
+        if a.dtype not in (np.float32, np.float64) or not a.flags.c_contiguous:
+            self._act[:] = a
+            a = self._act
+        if not all_finite(a):
+            raise ConfigError("actions contain NaN or inf; allowed: finite values in [-1, 1]")
+        b = self.backend
+        b.env_step(a)
+        rew = b.rew.copy()
+        term = b.term.copy()
+        trunc = b.trunc.copy()
+        if self._autoreset.any():
+            self._reset_mask(self._autoreset)
+            rew[self._autoreset] = 0.0
+            term[self._autoreset] = False
+            trunc[self._autoreset] = False
+        info = {
+            "reward_force": np.where(self._autoreset, 0.0, b.rforce),
+            "reward_energy": np.where(self._autoreset, 0.0, b.renergy),
+            "force": b.force.copy(),
+            "torque_work": b.work.copy(),
+            "elongation": b.H.copy(),
+            "moved": b.moved.copy(),
+        }
+        self._autoreset = term | trunc
+        return b.obs.copy(), rew, term, trunc, info
+
+
+def make_square_vector(num_envs: int = 1, **kwargs) -> CatomVectorEnv:
+    return CatomVectorEnv("square", num_envs, **kwargs)
+
+
+def make_pump_vector(num_envs: int = 1, **kwargs) -> CatomVectorEnv:
+    return CatomVectorEnv("pump", num_envs, **kwargs)
+
+
+def make_primitive_vector(num_envs: int = 1, **kwargs) -> CatomVectorEnv:
+    return CatomVectorEnv("primitive", num_envs, **kwargs)
+
+
+__all__ = ["CatomVectorEnv", "make_square_vector", "make_pump_vector", "make_primitive_vector"]

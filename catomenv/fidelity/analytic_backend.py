@@ -1,0 +1,1224 @@
+"""``fidelity="analytic"``: the rigid quasi-static formulas of the Appendix as a backend.
+
+Natively batched: one :class:`AnalyticBackend` holds ``n_envs`` independent copies of a
+scene as structure-of-arrays state, and :meth:`AnalyticBackend.env_step` advances all of
+them in one ``@njit(cache=True)`` call (used by the single env with ``n_envs=1`` and by
+the native vector env). The :class:`~catomenv.fidelity.base.ActuatorBackend` methods act
+on copy 0.
+
+Model (rigid modules, quasi-static, no gravity, lifting direction epsilon = +1):
+
+Square actuator and M-I primitive (mechanism M-I, k = 1, Eqs. (1)-(5), (16)-(18)).
+  Module ``i`` (row ``m`` of ``n_x = 2 N_x (N_x + 1)`` modules, ``m = 0 .. R-1`` with
+  ``R = ceil((N_z - 1)/p)``) is attached to fixed module number ``a_i`` of its line and
+  works at the local displacement ``h_i = Delta H - 2 r a_i``. Under the index rule it
+  reattaches (``a_i += 1``) when ``h_i`` reaches the reattachment point
+  ``2r - h_0`` (alpha = 30 deg), while fixed modules are left in its line
+  (``a_i < a_max = 1 + p m``); after its last reattachment it keeps rolling (group 2 of
+  Eq. (3)) and deactivates at the alignment point ``h = 2(sqrt 3 - 1) r`` (alpha = 60 deg,
+  Eq. (5)). Its force is ``f_I(h_i)`` of Eq. (16) evaluated with its own torque (f_I is
+  linear in tau; a negative torque gives a negative, resisting contribution), capped at
+  ``force_cap * tau / r`` in magnitude to regularise the alignment singularity of
+  Eq. (16) (the default cap, 20, is never reached on the default dH grid). With every
+  module at +tau and the index rule, the total is exactly Eq. (1).
+  ``hold``: the module keeps its attachment; past the reattachment point it is blocked
+  by the next fixed module of its line (rigid spheres cannot overlap), loses contact with
+  the pushed frame and contributes 0 ("stuck") until the index rule is chosen again,
+  when it reattaches to the fixed module the index rule would have reached.
+  ``release``: no weak connection, contributes 0, its torque does no work; it rides in
+  its window and re-engages under the index rule (``hold`` keeps it released).
+
+Pump (mechanism M-III, k = sqrt(3)/2, Eqs. (6)-(7), (22)-(32)).
+  The column is a one-degree-of-freedom chain: all angles follow from the top module's
+  local displacement ``h`` (Eq. (7)). The wall force is ``f_III`` of Eq. (26) computed
+  with per-module torques ``tau_i`` in Eq. (25). A module is *effective* when it and
+  every module above it are engaged; non-effective modules enter Eq. (25) with
+  ``tau_i = 0`` (a stuck module blocks the modules below it, a released module cannot
+  carry load, so the chain is cut there). Contacts between active modules and with the
+  wall cannot pull: a negative normal force (from negative torques) is set to 0, the
+  contact opens. ``hold`` makes a module stuck at the moment
+  its angle would wrap (reattachment); ``release`` and re-engagement as above.
+
+Torque work: a module in contact rolls over an equal sphere, so its rotation is twice the
+increment of alpha (2 x 60 deg = 2 pi / 3 per square cycle, 4 arcsin(sqrt 3 / 3) per pump
+cycle, as in Eq. (8)); the energy drawn in an increment is ``sum |tau_i| dphi_i`` over the
+modules that are engaged (pump: effective) at its start and still at its end. The wall
+force is sampled at the end of the increment (point D of Fig. 7), so an increment in which
+a module deactivates or gets stuck charges neither its force nor its rolling (both
+vanish as dH -> 0). Catch-up rolls of re-engaging modules are not charged.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..errors import ConfigError
+from ..validation import check_choice, check_int, check_keys, check_real
+from .base import (
+    RECONNECT_HOLD,
+    RECONNECT_INDEX_RULE,
+    RECONNECT_RELEASE,
+    STATUS_DEACTIVATED,
+    STATUS_ENGAGED,
+    STATUS_RELEASED,
+    STATUS_STUCK,
+    ActuatorBackend,
+)
+
+# --- constants -------------------------------------------------------------------------
+_INDEX = np.int8(RECONNECT_INDEX_RULE)
+_HOLD = np.int8(RECONNECT_HOLD)
+_RELEASE = np.int8(RECONNECT_RELEASE)
+_ENG = np.int8(STATUS_ENGAGED)
+_STUCK = np.int8(STATUS_STUCK)
+_REL = np.int8(STATUS_RELEASED)
+_DEAD = np.int8(STATUS_DEACTIVATED)
+
+SQRT3 = math.sqrt(3.0)
+#: h_0 / r of Eq. (2)
+H0_UNIT = 3.0 - math.sqrt(4.0 * SQRT3 - 3.0)
+#: M-I reattachment angle arcsin(1/2k), k = 1 (rad) and alignment angle (rad)
+M1_ALPHA_RE = math.pi / 6.0
+M1_ALPHA_ALIGN = math.pi / 3.0
+#: M-I local displacement of the alignment point / r (deactivation, Eq. (5))
+M1_H_ALIGN_UNIT = 2.0 * (SQRT3 - 1.0)
+M1_DPHI_ATTACH = 2.0 * math.pi / 3.0
+#: M-III
+K3 = SQRT3 / 2.0
+M3_ALPHA_MAX = math.asin(1.0 / (2.0 * K3))
+M3_DPHI_CYCLE = 4.0 * M3_ALPHA_MAX
+
+TASK_PUSH, TASK_LIFT = 0, 1
+N_MODULE_FEATURES = 7
+N_GLOBAL_FEATURES = 6
+
+
+# --- M-I kernels -----------------------------------------------------------------------
+@njit(cache=True)
+def m1_geometry(h, r):
+    """cos/sin of alpha and beta of mechanism M-I at local displacement h (m), Eqs. (17)-(18).
+
+    k = 1. Returns (cos alpha, sin alpha, cos beta, sin beta).
+    """
+    k = 1.0
+    xi = (2.0 * r + h) / (2.0 * k * r)
+    x = math.sqrt(1.0 + xi * xi)
+    a = (x * x + 1.0 - k**-2) / (2.0 * x)
+    b = math.sqrt(max(1.0 - a * a, 0.0))
+    ca = (a + b * xi) / x
+    sa = (a * xi - b) / x
+    cb = k * (1.0 - ca)
+    sb = k * (xi - sa)
+    return ca, sa, cb, sb
+
+
+@njit(cache=True)
+def m1_unit_force(h, r, mu):
+    """f_I * r / tau of Eq. (16) for the lifting force (epsilon = +1, k = 1), dimensionless."""
+    k = 1.0
+    ca, sa, cb, sb = m1_geometry(h, r)
+    s1 = sb * ca - cb * sa  # sin(beta - alpha)
+    c1 = cb * ca + sb * sa  # cos(beta - alpha)
+    return (sb + mu * cb) / (mu * (1.0 + k * c1) + k * s1)
+
+
+@njit(cache=True)
+def m1_alpha(h, r):
+    """Rolling angle alpha (rad) of M-I at local displacement h (m), Eq. (17)."""
+    ca, sa, cb, sb = m1_geometry(h, r)
+    return math.atan2(sa, ca)
+
+
+@njit(cache=True)
+def m1_reconnect(H, a, status, alpha, amax, mode, r, h0, h_align):
+    """Apply the reconnection controls at elongation H (m) before an increment (Sec. 3.3).
+
+    release -> released; index rule on a stuck or released module -> reattach to the
+    fixed module the index rule reaches at H (never backwards) or deactivate.
+    """
+    for i in range(a.shape[0]):
+        s = status[i]
+        if s == _DEAD:
+            continue
+        m = mode[i]
+        if m == _RELEASE:
+            status[i] = _REL
+        elif m == _INDEX and (s == _STUCK or s == _REL):
+            ai = int(math.floor((H + h0) / (2.0 * r)))
+            if ai > amax[i]:
+                ai = amax[i]
+            if ai > a[i]:
+                a[i] = ai
+            h = H - 2.0 * r * a[i]
+            if a[i] == amax[i] and h >= h_align:
+                status[i] = _DEAD
+                alpha[i] = M1_ALPHA_ALIGN
+            else:
+                status[i] = _ENG
+                alpha[i] = m1_alpha(h, r)
+
+
+@njit(cache=True)
+def m1_move(H_new, a, status, alpha, amax, mode, torque, r, h0, h_align):
+    """Advance the engaged modules to elongation H_new (m); return the energy drawn (J).
+
+    Index rule: reattach at h = 2r - h0 while fixed modules remain; hold: blocked there
+    (stuck); every mode: deactivate at the alignment point after the last reattachment.
+    Energy drawn = sum |tau_i| * 2 * (increment of alpha), rolling over an equal sphere,
+    over the modules still engaged at the end of the increment (the force is sampled there
+    too, so a module that stops pushing during the increment is charged for neither).
+    """
+    h_re = 2.0 * r - h0
+    w = 0.0
+    last_h = math.inf  # two-entry memo: modules of one row share one of few h values
+    last_alpha = 0.0
+    prev_h = math.inf
+    prev_alpha = 0.0
+    for i in range(a.shape[0]):
+        if status[i] != _ENG:
+            continue
+        phi0 = 2.0 * alpha[i] + M1_DPHI_ATTACH * a[i]
+        h = H_new - 2.0 * r * a[i]
+        if mode[i] == _HOLD and a[i] < amax[i] and h >= h_re:
+            status[i] = _STUCK
+            alpha[i] = M1_ALPHA_RE
+        else:
+            while h >= h_re and a[i] < amax[i]:
+                a[i] += 1
+                h -= 2.0 * r
+            if a[i] == amax[i] and h >= h_align:
+                status[i] = _DEAD
+                alpha[i] = M1_ALPHA_ALIGN
+            else:
+                if h == last_h:
+                    alpha[i] = last_alpha
+                elif h == prev_h:
+                    alpha[i] = prev_alpha
+                else:
+                    prev_h, prev_alpha = last_h, last_alpha
+                    last_h = h
+                    last_alpha = m1_alpha(h, r)
+                    alpha[i] = last_alpha
+        if status[i] == _ENG:  # charged like the force: only if still pushing at the end
+            dphi = 2.0 * alpha[i] + M1_DPHI_ATTACH * a[i] - phi0
+            w += abs(torque[i]) * dphi
+    return w
+
+
+@njit(cache=True)
+def m1_forces(H, a, status, torque, r, tau, mu, cap, fmod):
+    """Per-module M-I forces (N) into fmod and their sum, Eqs. (1) and (16).
+
+    Engaged module i: f = (tau_i / r) * f_I(h_i) r / tau_max-free factor, |f| <= cap tau / r.
+    """
+    total = 0.0
+    fmax = cap * tau / r
+    last_h = math.inf  # two-entry memo: modules of one row share one of few h values
+    last_g = 0.0
+    prev_h = math.inf
+    prev_g = 0.0
+    for i in range(a.shape[0]):
+        if status[i] == _ENG:
+            h = H - 2.0 * r * a[i]
+            if h == last_h:
+                g = last_g
+            elif h == prev_h:
+                g = prev_g
+            else:
+                prev_h, prev_g = last_h, last_g
+                last_h = h
+                last_g = m1_unit_force(h, r, mu)
+                g = last_g
+            f = torque[i] / r * g
+            if f > fmax:
+                f = fmax
+            elif f < -fmax:
+                f = -fmax
+            fmod[i] = f
+            total += f
+        else:
+            fmod[i] = 0.0
+    return total
+
+
+@njit(cache=True)
+def m1_init(H, a, status, alpha, fmod, amax, r, h0, h_align):
+    """Index-rule configuration at elongation H (m): attachments, deactivations, angles."""
+    for i in range(a.shape[0]):
+        ai = int(math.floor((H + h0) / (2.0 * r)))
+        if ai > amax[i]:
+            ai = amax[i]
+        a[i] = ai
+        h = H - 2.0 * r * ai
+        if ai == amax[i] and h >= h_align:
+            status[i] = _DEAD
+            alpha[i] = M1_ALPHA_ALIGN
+        else:
+            status[i] = _ENG
+            alpha[i] = m1_alpha(h, r)
+        fmod[i] = 0.0
+
+
+# --- M-III kernels ---------------------------------------------------------------------
+@njit(cache=True)
+def m3_lower(s, c, w, k):
+    """(c_{i-1}, s_{i-1}) from (s_i, c_i) and w_i, Eq. (27)."""
+    # same operation order as catomenv.analytic._mapdown: the sliding signs of Eq. (30)
+    # at symmetric configurations (v_i = 0 up to rounding) then agree bit for bit
+    x1 = 2.0 - c
+    x2 = w + s
+    x = math.sqrt(x1 * x1 + x2 * x2)
+    a = (x * x + 1.0 - k**-2) / (2.0 * x)
+    b = math.sqrt(max(1.0 - a * a, 0.0))
+    return (a * x1 + b * x2) / x, (a * x2 - b * x1) / x
+
+
+@njit(cache=True)
+def m3_s_min(k):
+    """s_min of Eq. (28): minus s_{i-1} when A_i is at a reattachment point (w_i = 0)."""
+    s = 1.0 / (2.0 * k)
+    c = math.sqrt(1.0 - s * s)
+    cl, sl = m3_lower(s, c, 0.0, k)
+    return -sl
+
+
+@njit(cache=True)
+def m3_geometry(h, r, k, s_min, s, c, sb, cb):
+    """Angles of a column of n M-III modules at top displacement h (m), Eqs. (27)-(29).
+
+    Fills s, c (sin, cos alpha_i) and sb, cb (sin, cos beta_i); index 0 is A_1 (bottom),
+    n-1 is A_n (top, beta_n = pi/2).
+    """
+    n = s.shape[0]
+    smax = 1.0 / (2.0 * k)
+    s[n - 1] = min(max(h / (2.0 * k * r), -smax), smax)
+    c[n - 1] = math.sqrt(1.0 - s[n - 1] * s[n - 1])
+    sb[n - 1] = 1.0
+    cb[n - 1] = 0.0
+    for i in range(n - 1, 0, -1):
+        w = 1.0 / k if s[i] < s_min else 0.0
+        cl, sl = m3_lower(s[i], c[i], w, k)
+        c[i - 1] = cl
+        s[i - 1] = sl
+        sb[i - 1] = k * (w + s[i] - sl)
+        cb[i - 1] = k * (2.0 - c[i] - cl)
+
+
+@njit(cache=True)
+def m3_forces(s, c, sb, cb, taus, r, k, mu, direction, N):
+    """Normal forces N_i (N) of Eq. (25) with N_0 = 0; returns f_III = N_n, Eq. (26).
+
+    Sliding directions epsilon_i = direction * sign(v_i) of Eqs. (30)-(32) between A_i and
+    A_{i+1} (v_i <= 0 counts as -1); between A_n and the wall epsilon_n = direction, as in
+    :func:`catomenv.analytic.pump_sliding_signs`. A negative N_i (possible only with
+    negative torques) is set to 0: the contact opens. mu < 0.316 (no wedging) is assumed.
+    """
+    n = s.shape[0]
+    prev = 0.0
+    eps_prev = 1.0
+    for i in range(n):
+        sp = sb[i] * c[i] - cb[i] * s[i]
+        cp = cb[i] * c[i] + sb[i] * s[i]
+        if i < n - 1:
+            spp_next = sb[i] * c[i + 1] + cb[i] * s[i + 1]
+            sin_sum = s[i] * c[i + 1] + c[i] * s[i + 1]
+            vnum = spp_next - sp + k * sin_sum  # sign of v_i, Eq. (32): vnum / spp_next
+            v_pos = (vnum > 0.0 and spp_next > 0.0) or (vnum < 0.0 and spp_next < 0.0)
+            eps = direction * (1.0 if v_pos else -1.0)
+        else:
+            eps = float(direction)
+        num = taus[i] / r
+        if i > 0:
+            spp = sb[i - 1] * c[i] + cb[i - 1] * s[i]
+            cpp = cb[i - 1] * c[i] - sb[i - 1] * s[i]
+            num += prev * (k * spp + eps_prev * mu * (k * cpp + 1.0))
+        Ni = num / (k * sp + eps * mu * (k * cp + 1.0))
+        if Ni < 0.0:
+            Ni = 0.0  # contacts between active modules cannot pull: the contact opens
+        N[i] = Ni
+        prev = Ni
+        eps_prev = eps
+    return prev
+
+
+@njit(cache=True)
+def m3_top_h(H, r):
+    """Local displacement h (m) of the top module at elongation H (m), Eq. (7)."""
+    x = H + r
+    return x - math.floor(x / (2.0 * r)) * (2.0 * r) - r
+
+
+@njit(cache=True)
+def m3_effective(status, eff):
+    """eff_i = module i and every module above it engaged (the chain to the wall is intact)."""
+    ok = True
+    for i in range(status.shape[0] - 1, -1, -1):
+        ok = ok and status[i] == _ENG
+        eff[i] = ok
+
+
+@njit(cache=True)
+def m3_update(H, r, k, s_min, mode, status, alpha, att, s, c, sb, cb, eff, torque, moving):
+    """New geometry at H (m): detect reattachments (alpha wraps), stuck modules, energy (J).
+
+    Called after the wall moved to H (``moving``) or with the wall still (``not moving``,
+    only the status of stuck modules is refreshed).
+    """
+    m3_effective(status, eff)
+    m3_geometry(m3_top_h(H, r), r, k, s_min, s, c, sb, cb)
+    w = 0.0
+    for i in range(s.shape[0]):
+        an = math.atan2(s[i], c[i])
+        wrap = moving and an < alpha[i] - M3_ALPHA_MAX
+        dalpha = an - alpha[i] + (2.0 * M3_ALPHA_MAX if wrap else 0.0)
+        stuck_now = False
+        if wrap:
+            att[i] += 1
+            if status[i] == _ENG and mode[i] == _HOLD:
+                status[i] = _STUCK
+                stuck_now = True
+        if eff[i] and moving and not stuck_now:
+            w += abs(torque[i]) * 2.0 * dalpha
+        alpha[i] = an
+    return w
+
+
+@njit(cache=True)
+def m3_reconnect(mode, status):
+    """Reconnection controls before an increment: release; index rule re-engages."""
+    for i in range(status.shape[0]):
+        if mode[i] == _RELEASE:
+            status[i] = _REL
+        elif mode[i] == _INDEX:
+            status[i] = _ENG
+
+
+@njit(cache=True)
+def m3_wall_force(status, eff, torque, taus, s, c, sb, cb, r, k, mu, cap, tau, N):
+    """f_III (N) with effective torques (0 below a cut of the chain), Eqs. (25)-(26)."""
+    m3_effective(status, eff)
+    for i in range(status.shape[0]):
+        taus[i] = torque[i] if eff[i] else 0.0
+    m3_forces(s, c, sb, cb, taus, r, k, mu, 1.0, N)
+    fmax = cap * tau / r * status.shape[0]
+    for i in range(status.shape[0]):
+        if N[i] > fmax:
+            N[i] = fmax
+        elif N[i] < -fmax:
+            N[i] = -fmax
+    return N[status.shape[0] - 1]
+
+
+# --- shared env-step helpers -----------------------------------------------------------
+@njit(cache=True)
+def decode_action(act, tau, torque, mode):
+    """Flat action row (2n,) in [-1, 1] -> torque (N m) and reconnection mode (int8).
+
+    Interleaved per module: act[2i] = u_tau (torque = clip(u, -1, 1) * tau),
+    act[2i+1] = u_rec: < -1/3 release, [-1/3, 1/3) hold, >= 1/3 index rule.
+    """
+    for i in range(torque.shape[0]):
+        u = act[2 * i]
+        if u > 1.0:
+            u = 1.0
+        elif u < -1.0:
+            u = -1.0
+        torque[i] = u * tau
+        v = act[2 * i + 1]
+        if v < -1.0 / 3.0:
+            mode[i] = _RELEASE
+        elif v < 1.0 / 3.0:
+            mode[i] = _HOLD
+        else:
+            mode[i] = _INDEX
+
+
+@njit(cache=True)
+def all_finite(a):
+    """True if every entry of the 2-D array ``a`` is finite (no temporary arrays)."""
+    for e in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            if not math.isfinite(a[e, j]):
+                return False
+    return True
+
+
+@njit(cache=True)
+def _clip1(x):
+    if x > 1.0:
+        return 1.0
+    if x < -1.0:
+        return -1.0
+    return x
+
+
+@njit(cache=True)
+def write_obs(obs, phase_n, att_n, fmod, status, fscale, glob):
+    """Observation row: n x 7 module features then 6 globals (see catomenv.envs.core)."""
+    n = status.shape[0]
+    for i in range(n):
+        j = N_MODULE_FEATURES * i
+        st = status[i]
+        if st == _DEAD:
+            for q in range(N_MODULE_FEATURES):
+                obs[j + q] = 0.0
+            obs[j + 6] = 1.0
+            continue
+        obs[j] = _clip1(phase_n[i])
+        a = att_n[i]
+        obs[j + 1] = 0.0 if a < 0.0 else (1.0 if a > 1.0 else a)
+        obs[j + 2] = _clip1(fmod[i] / fscale)
+        obs[j + 3] = 1.0 if st == _ENG else 0.0
+        obs[j + 4] = 1.0 if st == _STUCK else 0.0
+        obs[j + 5] = 1.0 if st == _REL else 0.0
+        obs[j + 6] = 0.0
+    j = N_MODULE_FEATURES * n
+    for q in range(N_GLOBAL_FEATURES):
+        obs[j + q] = glob[q]
+
+
+@njit(cache=True)
+def finish_step(
+    e,
+    F,
+    W,
+    mv,
+    n_eng,
+    all_dead,
+    H,
+    t,
+    stall,
+    task,
+    payload,
+    w_energy,
+    dH,
+    n,
+    tau,
+    r,
+    max_steps,
+    stall_limit,
+    stroke,
+    cycle,
+    fscale,
+    rew,
+    rforce,
+    renergy,
+    force,
+    work,
+    moved,
+    term,
+    trunc,
+    glob,
+):
+    """Counters, termination, reward terms (see catomenv.envs.core) and global features."""
+    t[e] += 1
+    if task == TASK_LIFT:
+        stall[e] = 0 if mv else stall[e] + 1
+    else:
+        stall[e] = 0 if n_eng > 0 else stall[e] + 1
+    unit = n * tau / r
+    if task == TASK_LIFT:
+        rf = payload / unit if mv else 0.0
+    else:
+        rf = F / unit
+    re = -w_energy * W / (unit * dH)
+    rforce[e] = rf
+    renergy[e] = re
+    rew[e] = rf + re
+    force[e] = F
+    work[e] = W
+    moved[e] = mv
+    done = all_dead or H[e] >= stroke * (1.0 - 1e-12) or stall[e] >= stall_limit
+    term[e] = done
+    trunc[e] = (not done) and t[e] >= max_steps
+    glob[0] = min(max(H[e] / stroke, 0.0), 1.0)
+    ph = H[e] - math.floor(H[e] / cycle) * cycle
+    glob[1] = ph / cycle
+    glob[2] = _clip1(F / (n * fscale))
+    glob[3] = min(t[e] / max_steps, 1.0)
+    glob[4] = _clip1(payload / (n * fscale)) if task == TASK_LIFT else 0.0
+    glob[5] = min(stall[e] / stall_limit, 1.0)
+
+
+@njit(cache=True)
+def m1_env_step(
+    actions,
+    H,
+    H0,
+    nmov,
+    t,
+    stall,
+    a,
+    status,
+    alpha,
+    fmod,
+    amax,
+    torque,
+    mode,
+    phase_n,
+    att_n,
+    glob,
+    r,
+    tau,
+    mu,
+    cap,
+    h0,
+    h_align,
+    dH,
+    task,
+    payload,
+    w_energy,
+    max_steps,
+    stall_limit,
+    stroke,
+    cycle,
+    fscale,
+    att_scale,
+    obs,
+    rew,
+    rforce,
+    renergy,
+    force,
+    work,
+    moved,
+    term,
+    trunc,
+):
+    """One env step of every copy of an M-I scene (square actuator or primitive)."""
+    n = a.shape[1]
+    for e in range(H.shape[0]):
+        decode_action(actions[e], tau, torque, mode)
+        m1_reconnect(H[e], a[e], status[e], alpha[e], amax, mode, r, h0, h_align)
+        mv = True
+        if task == TASK_LIFT:
+            f0 = m1_forces(H[e], a[e], status[e], torque, r, tau, mu, cap, fmod[e])
+            mv = f0 >= payload
+        W = 0.0
+        if mv:
+            nmov[e] += 1
+            H[e] = H0[e] + nmov[e] * dH
+            W = m1_move(H[e], a[e], status[e], alpha[e], amax, mode, torque, r, h0, h_align)
+        F = m1_forces(H[e], a[e], status[e], torque, r, tau, mu, cap, fmod[e])
+        n_eng = 0
+        all_dead = True
+        for i in range(n):
+            st = status[e, i]
+            n_eng += st == _ENG
+            all_dead = all_dead and st == _DEAD
+            phase_n[i] = alpha[e, i] / M1_ALPHA_ALIGN if st != _REL else 0.0
+            att_n[i] = a[e, i] / att_scale
+        finish_step(
+            e,
+            F,
+            W,
+            mv,
+            n_eng,
+            all_dead,
+            H,
+            t,
+            stall,
+            task,
+            payload,
+            w_energy,
+            dH,
+            n,
+            tau,
+            r,
+            max_steps,
+            stall_limit,
+            stroke,
+            cycle,
+            fscale,
+            rew,
+            rforce,
+            renergy,
+            force,
+            work,
+            moved,
+            term,
+            trunc,
+            glob,
+        )
+        write_obs(obs[e], phase_n, att_n, fmod[e], status[e], fscale, glob)
+
+
+@njit(cache=True)
+def m3_env_step(
+    actions,
+    H,
+    H0,
+    nmov,
+    t,
+    stall,
+    att,
+    status,
+    alpha,
+    fmod,
+    torque,
+    mode,
+    phase_n,
+    att_n,
+    glob,
+    s,
+    c,
+    sb,
+    cb,
+    eff,
+    taus,
+    r,
+    tau,
+    mu,
+    cap,
+    k,
+    s_min,
+    dH,
+    task,
+    payload,
+    w_energy,
+    max_steps,
+    stall_limit,
+    stroke,
+    cycle,
+    fscale,
+    att_scale,
+    obs,
+    rew,
+    rforce,
+    renergy,
+    force,
+    work,
+    moved,
+    term,
+    trunc,
+):
+    """One env step of every copy of the pump (M-III column)."""
+    n = att.shape[1]
+    for e in range(H.shape[0]):
+        decode_action(actions[e], tau, torque, mode)
+        m3_reconnect(mode, status[e])
+        mv = True
+        if task == TASK_LIFT:
+            m3_geometry(m3_top_h(H[e], r), r, k, s_min, s, c, sb, cb)
+            f0 = m3_wall_force(
+                status[e], eff, torque, taus, s, c, sb, cb, r, k, mu, cap, tau, fmod[e]
+            )
+            mv = f0 >= payload
+        W = 0.0
+        if mv:
+            nmov[e] += 1
+            H[e] = H0[e] + nmov[e] * dH
+        W = m3_update(
+            H[e], r, k, s_min, mode, status[e], alpha[e], att[e], s, c, sb, cb, eff, torque, mv
+        )
+        F = m3_wall_force(status[e], eff, torque, taus, s, c, sb, cb, r, k, mu, cap, tau, fmod[e])
+        n_eng = 0
+        for i in range(n):
+            st = status[e, i]
+            n_eng += st == _ENG
+            phase_n[i] = 1.0 if st == _STUCK else alpha[e, i] / M3_ALPHA_MAX
+            att_n[i] = att[e, i] / att_scale
+        finish_step(
+            e,
+            F,
+            W,
+            mv,
+            n_eng,
+            False,
+            H,
+            t,
+            stall,
+            task,
+            payload,
+            w_energy,
+            dH,
+            n,
+            tau,
+            r,
+            max_steps,
+            stall_limit,
+            stroke,
+            cycle,
+            fscale,
+            rew,
+            rforce,
+            renergy,
+            force,
+            work,
+            moved,
+            term,
+            trunc,
+            glob,
+        )
+        write_obs(obs[e], phase_n, att_n, fmod[e], status[e], fscale, glob)
+
+
+@njit(cache=True)
+def reset_envs(
+    mask,
+    H0s,
+    kind,
+    H,
+    H0,
+    nmov,
+    t,
+    stall,
+    cum_work,
+    att,
+    status,
+    alpha,
+    fmod,
+    amax,
+    r,
+    h0,
+    h_align,
+    k,
+    s_min,
+    s,
+    c,
+    sb,
+    cb,
+    phase_n,
+    att_n,
+    glob,
+    stroke,
+    cycle,
+    fscale,
+    att_scale,
+    task,
+    payload,
+    obs,
+):
+    """Reset every copy e with mask[e] to the index-rule configuration at H0s[e] (m)."""
+    n = att.shape[1]
+    for e in range(H.shape[0]):
+        if not mask[e]:
+            continue
+        Hs = H0s[e]
+        H[e] = Hs
+        H0[e] = Hs
+        nmov[e] = 0
+        t[e] = 0
+        stall[e] = 0
+        cum_work[e] = 0.0
+        if kind == 1:
+            m1_init(Hs, att[e], status[e], alpha[e], fmod[e], amax, r, h0, h_align)
+            for i in range(n):
+                phase_n[i] = alpha[e, i] / M1_ALPHA_ALIGN
+        else:
+            m3_geometry(m3_top_h(Hs, r), r, k, s_min, s, c, sb, cb)
+            for i in range(n):
+                status[e, i] = _ENG
+                fmod[e, i] = 0.0
+                att[e, i] = 0
+                alpha[e, i] = math.atan2(s[i], c[i])
+                phase_n[i] = alpha[e, i] / M3_ALPHA_MAX
+        for i in range(n):
+            att_n[i] = att[e, i] / att_scale
+        glob[0] = min(max(Hs / stroke, 0.0), 1.0)
+        glob[1] = (Hs - math.floor(Hs / cycle) * cycle) / cycle
+        glob[2] = 0.0
+        glob[3] = 0.0
+        glob[4] = _clip1(payload / (n * fscale)) if task == TASK_LIFT else 0.0
+        glob[5] = 0.0
+        write_obs(obs[e], phase_n, att_n, fmod[e], status[e], fscale, glob)
+
+
+# --- scene parameters ------------------------------------------------------------------
+def _common_kwargs(kw: dict, mu_default: float, mu_max: float) -> dict:
+    from .. import R_MODULE, TAU_MODULE
+
+    return {
+        "mu": check_real("mu", kw.get("mu", mu_default), 0.0, mu_max),
+        "E": check_real("E", kw.get("E", 100e6), 1e5, 1e12, unit="Pa"),
+        "r": check_real("r", kw.get("r", R_MODULE), 1e-9, 1.0, lo_open=True, unit="m"),
+        "tau": check_real("tau", kw.get("tau", TAU_MODULE), 0.0, 1.0, lo_open=True, unit="N m"),
+        "force_cap": check_real("force_cap", kw.get("force_cap", 20.0), 1.0, 1e6),
+    }
+
+
+SCENE_KWARGS = {
+    "square": ("Nz", "Nx", "window", "mu", "E", "r", "tau", "force_cap"),
+    "primitive": ("n_reattach", "mu", "E", "r", "tau", "force_cap"),
+    "pump": ("Nz", "n_cycles", "mu", "E", "r", "tau", "force_cap"),
+}
+
+
+def scene_params(scene: str, kw: dict) -> dict:
+    """Validate the scene keyword arguments (ConfigError naming the kwarg and its range)."""
+    check_choice("scene", scene, SCENE_KWARGS)
+    check_keys(f"{scene} scene kwargs", kw, SCENE_KWARGS[scene])
+    if scene == "square":
+        p = _common_kwargs(kw, 0.1, 1.0)
+        p["Nz"] = check_int("Nz", kw.get("Nz", 8), 2, 512)
+        p["Nx"] = check_int("Nx", kw.get("Nx", 2), 1, 64)
+        p["window"] = check_int("window", kw.get("window", 1), 1, 2)
+        pp = 2 if p["window"] == 1 else 3
+        n_x = 2 * p["Nx"] * (p["Nx"] + 1)
+        rows = -(-(p["Nz"] - 1) // pp)
+        p["amax"] = np.repeat(1 + pp * np.arange(rows, dtype=np.int64), n_x)
+    elif scene == "primitive":
+        p = _common_kwargs(kw, 0.1, 1.0)
+        p["n_reattach"] = check_int("n_reattach", kw.get("n_reattach", 1), 0, 10000)
+        p["amax"] = np.array([p["n_reattach"]], dtype=np.int64)
+    else:
+        p = _common_kwargs(kw, 0.04, 0.3)
+        p["Nz"] = check_int("Nz", kw.get("Nz", 10), 1, 512)
+        p["n_cycles"] = check_int("n_cycles", kw.get("n_cycles", 2), 1, 10000)
+    return p
+
+
+class AnalyticBackend(ActuatorBackend):
+    """Rigid quasi-static backend for ``scene`` in {"square", "pump", "primitive"}.
+
+    Parameters (keyword, SI): square: ``Nz`` (2-512, default 8), ``Nx`` (1-64, default 2),
+    ``window`` (1 single, 2 double; p = 2 or 3 in Eq. (4)); primitive: ``n_reattach``
+    (reattachments available before the last fixed module, default 1); pump: ``Nz``
+    (modules in the column, default 10), ``n_cycles`` (stroke in cycles of 2r, default 2).
+    All: ``mu`` (friction coefficient, square/primitive [0, 1] default 0.1, pump [0, 0.3]
+    default 0.04), ``E`` (Pa, accepted for interface compatibility; rigid modules ignore
+    it), ``r`` (m), ``tau`` (N m), ``force_cap`` (per-module force cap in tau/r, default 20).
+    ``n_envs`` independent copies are held and stepped together by :meth:`env_step`.
+    """
+
+    fidelity = "analytic"
+
+    def __init__(self, scene: str, n_envs: int = 1, **kwargs):
+        self.scene = scene
+        self.params = p = scene_params(scene, kwargs)
+        self.n_envs = check_int("n_envs", n_envs, 1, 1 << 22)
+        self.r, self.tau, self.mu = p["r"], p["tau"], p["mu"]
+        self.cap = p["force_cap"]
+        r = self.r
+        self.cycle = 2.0 * r
+        if scene in ("square", "primitive"):
+            self.kind = 1
+            self.amax = p["amax"]
+            self.n_active = int(self.amax.shape[0])
+            self.h0 = H0_UNIT * r
+            self.h_align = M1_H_ALIGN_UNIT * r
+            self.stroke = 2.0 * r * float(self.amax.max()) + self.h_align
+            self.phase_scale = M1_ALPHA_ALIGN
+            self.attachment_scale = float(max(int(self.amax.max()), 1))
+            self.force_scale = 8.0 * self.tau / r
+            self.dphi_cycle = M1_DPHI_ATTACH
+        else:
+            self.kind = 3
+            self.n_active = p["Nz"]
+            self.stroke = 2.0 * r * p["n_cycles"]
+            self.phase_scale = M3_ALPHA_MAX
+            self.attachment_scale = float(p["n_cycles"] + 1)
+            self.force_scale = 4.0 * self.tau / r * max(1.0, 0.5 * self.n_active)
+            self.dphi_cycle = M3_DPHI_CYCLE
+            self.s_min = float(m3_s_min(K3))
+        N, n = self.n_envs, self.n_active
+        self.H = np.zeros(N)
+        self.H0 = np.zeros(N)  # elongation at reset (m); H = H0 + nmov * dH in env_step
+        self.nmov = np.zeros(N, dtype=np.int64)
+        self.t = np.zeros(N, dtype=np.int64)
+        self.stall = np.zeros(N, dtype=np.int64)
+        self.att = np.zeros((N, n), dtype=np.int64)
+        self.status = np.zeros((N, n), dtype=np.int8)
+        self.alpha = np.zeros((N, n))
+        self.fmod = np.zeros((N, n))
+        self.cum_work = np.zeros(N)
+        # scratch (one env at a time inside the kernels)
+        self._torque = np.zeros(n)
+        self._mode = np.zeros(n, dtype=np.int8)
+        self._phase_n = np.zeros(n)
+        self._att_n = np.zeros(n)
+        self._glob = np.zeros(N_GLOBAL_FEATURES)
+        self._s, self._c = np.zeros(n), np.zeros(n)
+        self._sb, self._cb = np.zeros(n), np.zeros(n)
+        self._eff = np.zeros(n, dtype=np.bool_)
+        self._taus = np.zeros(n)
+        # interface controls (copy 0)
+        self._ctl_torque = np.zeros(n)
+        self._ctl_mode = np.zeros(n, dtype=np.int8)
+        self.n_obs = N_MODULE_FEATURES * n + N_GLOBAL_FEATURES
+        self.obs = np.zeros((N, self.n_obs), dtype=np.float32)
+        self.rew = np.zeros(N)
+        self.rforce = np.zeros(N)
+        self.renergy = np.zeros(N)
+        self.force = np.zeros(N)
+        self.work = np.zeros(N)
+        self.moved = np.zeros(N, dtype=np.bool_)
+        self.term = np.zeros(N, dtype=np.bool_)
+        self.trunc = np.zeros(N, dtype=np.bool_)
+        self._dummy_amax = np.zeros(n, dtype=np.int64)
+        self.dH_iface = -1.0
+        self.configure_task()
+        self.reset_copies(np.ones(N, dtype=np.bool_), np.zeros(N))
+
+    # -- task (env layer) ----------------------------------------------------------------
+    def configure_task(
+        self,
+        task: str = "push",
+        dH: float | None = None,
+        payload: float = 0.0,
+        w_energy: float = 0.0,
+        max_steps: int = 1 << 30,
+        stall_limit: int = 8,
+    ) -> None:
+        """Task parameters used by :meth:`env_step` (validated by the env layer)."""
+        self.task = TASK_LIFT if task == "lift" else TASK_PUSH
+        self.dH = self.cycle / 32.0 if dH is None else float(dH)
+        self.payload = float(payload)
+        self.w_energy = float(w_energy)
+        self.max_steps = int(max_steps)
+        self.stall_limit = int(stall_limit)
+
+    def reset_copy(self, e: int, elongation: float = 0.0) -> None:
+        """Reset copy ``e`` to the index-rule configuration at ``elongation`` (m)."""
+        mask = np.zeros(self.n_envs, dtype=np.bool_)
+        mask[e] = True
+        H0s = np.zeros(self.n_envs)
+        H0s[e] = elongation
+        self.reset_copies(mask, H0s)
+
+    def reset_copies(self, mask: np.ndarray, elongations: np.ndarray) -> None:
+        """Reset every copy ``e`` with ``mask[e]`` to ``elongations[e]`` (m), one kernel call."""
+        el = np.asarray(elongations, dtype=np.float64)
+        if np.any(mask & ((el < 0.0) | (el >= self.stroke) | ~np.isfinite(el))):
+            raise ConfigError(f"elongation out of range; allowed [0, {self.stroke!r}) m")
+        self.dH_iface = -1.0
+        reset_envs(
+            mask,
+            el,
+            self.kind,
+            self.H,
+            self.H0,
+            self.nmov,
+            self.t,
+            self.stall,
+            self.cum_work,
+            self.att,
+            self.status,
+            self.alpha,
+            self.fmod,
+            getattr(self, "amax", self._dummy_amax),
+            self.r,
+            getattr(self, "h0", 0.0),
+            getattr(self, "h_align", 0.0),
+            K3,
+            getattr(self, "s_min", 0.0),
+            self._s,
+            self._c,
+            self._sb,
+            self._cb,
+            self._phase_n,
+            self._att_n,
+            self._glob,
+            self.stroke,
+            self.cycle,
+            self.force_scale,
+            self.attachment_scale,
+            self.task,
+            self.payload,
+            self.obs,
+        )
+
+    def env_step(self, actions: np.ndarray) -> None:
+        """Advance every copy by one env step with flat actions (n_envs, 2 n_active).
+
+        Results are left in ``obs``, ``rew``, ``rforce``, ``renergy``, ``force``, ``work``,
+        ``moved``, ``term``, ``trunc`` (arrays of length n_envs).
+        """
+        if self.kind == 1:
+            m1_env_step(
+                actions,
+                self.H,
+                self.H0,
+                self.nmov,
+                self.t,
+                self.stall,
+                self.att,
+                self.status,
+                self.alpha,
+                self.fmod,
+                self.amax,
+                self._torque,
+                self._mode,
+                self._phase_n,
+                self._att_n,
+                self._glob,
+                self.r,
+                self.tau,
+                self.mu,
+                self.cap,
+                self.h0,
+                self.h_align,
+                self.dH,
+                self.task,
+                self.payload,
+                self.w_energy,
+                self.max_steps,
+                self.stall_limit,
+                self.stroke,
+                self.cycle,
+                self.force_scale,
+                self.attachment_scale,
+                self.obs,
+                self.rew,
+                self.rforce,
+                self.renergy,
+                self.force,
+                self.work,
+                self.moved,
+                self.term,
+                self.trunc,
+            )
+        else:
+            m3_env_step(
+                actions,
+                self.H,
+                self.H0,
+                self.nmov,
+                self.t,
+                self.stall,
+                self.att,
+                self.status,
+                self.alpha,
+                self.fmod,
+                self._torque,
+                self._mode,
+                self._phase_n,
+                self._att_n,
+                self._glob,
+                self._s,
+                self._c,
+                self._sb,
+                self._cb,
+                self._eff,
+                self._taus,
+                self.r,
+                self.tau,
+                self.mu,
+                self.cap,
+                K3,
+                self.s_min,
+                self.dH,
+                self.task,
+                self.payload,
+                self.w_energy,
+                self.max_steps,
+                self.stall_limit,
+                self.stroke,
+                self.cycle,
+                self.force_scale,
+                self.attachment_scale,
+                self.obs,
+                self.rew,
+                self.rforce,
+                self.renergy,
+                self.force,
+                self.work,
+                self.moved,
+                self.term,
+                self.trunc,
+            )
+        self.cum_work += self.work
+
+    # -- ActuatorBackend interface (copy 0) ---------------------------------------------
+    def reset(self, seed: int | None = None, elongation: float = 0.0) -> None:
+        self._ctl_torque[:] = 0.0
+        self._ctl_mode[:] = RECONNECT_INDEX_RULE
+        self.reset_copy(0, elongation)
+
+    def set_controls(self, torque: np.ndarray, reconnect: np.ndarray) -> None:
+        torque = np.asarray(torque, dtype=np.float64).reshape(-1)
+        reconnect = np.asarray(reconnect).reshape(-1)
+        if torque.shape[0] != self.n_active or reconnect.shape[0] != self.n_active:
+            raise ConfigError(f"torque and reconnect need {self.n_active} entries")
+        if not np.all(np.isfinite(torque)):
+            raise ConfigError("torque contains NaN or inf")
+        if not np.all(np.isin(reconnect, (_INDEX, _HOLD, _RELEASE))):
+            raise ConfigError("reconnect entries must be RECONNECT_INDEX_RULE, HOLD or RELEASE")
+        self._ctl_torque[:] = torque
+        self._ctl_mode[:] = reconnect.astype(np.int8)
+
+    def _advance(self, dH: float, payload: float | None) -> tuple[float, bool]:
+        dH = check_real("dH", dH, 0.0, self.cycle / 2.0, unit="m")
+        tq, md = self._ctl_torque, self._ctl_mode
+        H = float(self.H[0])
+        a, st, al, fm = self.att[0], self.status[0], self.alpha[0], self.fmod[0]
+        mv = True
+        if self.kind == 1:
+            m1_reconnect(H, a, st, al, self.amax, md, self.r, self.h0, self.h_align)
+            if payload is not None:
+                f0 = m1_forces(H, a, st, tq, self.r, self.tau, self.mu, self.cap, fm)
+                mv = f0 >= payload
+            W = 0.0
+            if mv and dH > 0.0:
+                H = self._grid_advance(dH)
+                W = m1_move(H, a, st, al, self.amax, md, tq, self.r, self.h0, self.h_align)
+            F = m1_forces(H, a, st, tq, self.r, self.tau, self.mu, self.cap, fm)
+        else:
+            m3_reconnect(md, st)
+            args = (self._s, self._c, self._sb, self._cb)
+            m3_geometry(m3_top_h(H, self.r), self.r, K3, self.s_min, *args)
+            if payload is not None:
+                f0 = m3_wall_force(
+                    st,
+                    self._eff,
+                    tq,
+                    self._taus,
+                    *args,
+                    self.r,
+                    K3,
+                    self.mu,
+                    self.cap,
+                    self.tau,
+                    fm,
+                )
+                mv = f0 >= payload
+            if mv and dH > 0.0:
+                H = self._grid_advance(dH)
+            W = m3_update(
+                H, self.r, K3, self.s_min, md, st, al, a, *args, self._eff, tq, mv and dH > 0.0
+            )
+            F = m3_wall_force(
+                st, self._eff, tq, self._taus, *args, self.r, K3, self.mu, self.cap, self.tau, fm
+            )
+        self.H[0] = H
+        self.cum_work[0] += W
+        return float(F), bool(mv)
+
+    def _grid_advance(self, dH: float) -> float:
+        """H of copy 0 after one more increment dH: H0 + n dH while dH repeats (no drift)."""
+        if dH != self.dH_iface:
+            self.H0[0] = self.H[0]
+            self.nmov[0] = 0
+            self.dH_iface = dH
+        self.nmov[0] += 1
+        return float(self.H0[0] + self.nmov[0] * dH)
+
+    def quasi_static_step(self, dH: float) -> float:
+        return self._advance(dH, None)[0]
+
+    def lift_step(self, dH: float, payload: float) -> tuple[float, bool]:
+        payload = check_real("payload", payload, 0.0, None, unit="N")
+        return self._advance(dH, payload)
+
+    @property
+    def elongation(self) -> float:
+        return float(self.H[0])
+
+    def module_state(self) -> dict[str, np.ndarray]:
+        st = self.status[0].copy()
+        if self.kind == 1:
+            phase = np.where(st == STATUS_RELEASED, 0.0, self.alpha[0])
+        else:
+            phase = np.where(st == STATUS_STUCK, M3_ALPHA_MAX, self.alpha[0])
+        return {
+            "phase": phase,
+            "attachment": self.att[0].copy(),
+            "contact_force": self.fmod[0].copy(),
+            "status": st,
+            "working": st == STATUS_ENGAGED,
+        }
+
+    def torque_work(self) -> float:
+        return float(self.cum_work[0])
