@@ -1,0 +1,529 @@
+"""``Simulation``: the Python front of the Numba DEM core (state in, state out)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ConfigError, InstabilityError
+from .detect import rebuild
+from .energy import elastic_parts, kinetic_energy, ledger_sum
+from .layout import (
+    A_CON,
+    A_DAMP,
+    A_EXT,
+    A_FRAC,
+    A_FRIC,
+    A_KIN,
+    A_REF,
+    A_TIME,
+    A_TORQUE,
+    CF_FN,
+    CF_FS,
+    CF_KR,
+    CF_KTW,
+    CF_MB,
+    CF_MT,
+    CF_NP,
+    CF_UN,
+    CI_FLAGS,
+    CI_I,
+    CI_J,
+    CI_KIND,
+    EN_DRIFT,
+    EN_VPREV,
+    F_LIVE,
+    NACC,
+    NCF,
+    NCI,
+    NEN,
+    NIST,
+    NPRM,
+    P_DAMP,
+    P_DT,
+    P_HALFSKIN2,
+    P_MAXDISP,
+    P_TRACK,
+    P_WATCH,
+    QTY_NAMES,
+    RUN_REBUILD,
+    RUN_UNSTABLE,
+    S_BAD_BODY,
+    S_BAD_QTY,
+    S_BAD_STEP,
+    S_NBREAK,
+    S_NSTEPS,
+    S_REBUILD,
+    S_REFSET,
+)
+from .params import DEMParams, critical_dt, rotational_dt
+from .state import STRONG, WEAK, Bodies, MaterialTable
+from .step import initial_bonds, run_steps
+from .stress import body_stress
+
+_WRITABLE = {
+    "vel": np.float64,
+    "angvel": np.float64,
+    "torque": np.float64,
+    "force": np.float64,
+    "reconnect": np.int8,
+}
+
+
+class Simulation:
+    """A DEM scene of spheres with Yade's cohesive-frictional law and the Sec. 3.3 rule.
+
+    ``Simulation(bodies, materials, params)`` copies the arrays, builds the Verlet list
+    and the initial bonds (setCohesionNow on pairs touching within ``detect_tol``).
+    ``sim.bodies`` holds the live arrays; between steps drivers may write ``vel``/``angvel``
+    of kinematic bodies, ``torque`` (N m), ``force`` (N), ``reconnect`` and ``index``
+    (``role`` and the materials are fixed at construction).
+
+    Attributes: ``dt`` (s); ``critical_dt`` = min(``pwave_dt``, ``rotational_dt``) (s,
+    :func:`critical_dt`, :func:`catomenv.physics.params.rotational_dt`);
+    ``initial_overlap`` (dict i, j, overlap m, relative: the largest initial overlap of a
+    pair with a dynamic body); ``n_rebuilds``, ``capacity``, ``n_capacity_growths`` (Verlet
+    list bookkeeping); ``n_broken`` (bonds broken by strength).
+    """
+
+    def __init__(self, bodies: Bodies, materials: MaterialTable, params: DEMParams | None = None):
+        if not isinstance(bodies, Bodies):
+            raise ConfigError(f"bodies must be a Bodies, got {type(bodies).__name__}")
+        if not isinstance(materials, MaterialTable):
+            raise ConfigError(f"materials must be a MaterialTable, got {type(materials).__name__}")
+        params = DEMParams() if params is None else params
+        if not isinstance(params, DEMParams):
+            raise ConfigError(f"params must be a DEMParams, got {type(params).__name__}")
+        bodies.validate()
+        if bodies.n == 0:
+            raise ConfigError("bodies must contain at least one body")
+        b = bodies.copy()
+        for name in (
+            "pos",
+            "vel",
+            "angvel",
+            "quat",
+            "radius",
+            "mass",
+            "inertia",
+            "young",
+            "ks_ratio",
+            "friction",
+            "torque",
+            "force",
+        ):
+            setattr(b, name, np.ascontiguousarray(getattr(b, name), dtype=np.float64))
+        b.role = np.ascontiguousarray(b.role, dtype=np.int8)
+        b.material = np.ascontiguousarray(b.material, dtype=np.int32)  # contract dtypes
+        b.index = np.ascontiguousarray(b.index, dtype=np.int64)
+        b.group = np.ascontiguousarray(b.group, dtype=np.int32)
+        b.dynamic = np.ascontiguousarray(b.dynamic, dtype=np.bool_)
+        b.blocked = np.ascontiguousarray(b.blocked, dtype=np.uint8)
+        b.reconnect = np.ascontiguousarray(b.reconnect, dtype=np.int8)
+        nm = materials.n_materials
+        if b.material.min() < 0 or b.material.max() >= nm:
+            raise ConfigError(
+                f"Bodies.material must be in 0..{nm - 1} (MaterialTable has {nm} materials), "
+                f"got {int(b.material.min())}..{int(b.material.max())}"
+            )
+        if np.any(b.blocked > 63):
+            raise ConfigError("Bodies.blocked must be a bit mask in 0..63 (BLOCK_*)")
+        if not np.all(np.isin(b.reconnect, (0, 1, 2))):
+            raise ConfigError("Bodies.reconnect must be RECONNECT_INDEX_RULE/HOLD/RELEASE (0..2)")
+        norm = np.linalg.norm(b.quat, axis=1)
+        if np.any(np.abs(norm - 1.0) > 1e-6):
+            raise ConfigError("Bodies.quat must hold unit quaternions (w, x, y, z)")
+        b.quat /= norm[:, None]
+        self.bodies = b
+        self.materials = materials
+        self.params = params
+        n = b.n
+        rmin = float(b.radius.min())
+        self._skin = params.verlet_skin * rmin
+        self._tol = params.detect_tol
+        self.prm = np.zeros(NPRM)
+        self.prm[P_DAMP] = params.damping
+        self.prm[P_HALFSKIN2] = (0.5 * self._skin) ** 2
+        self.prm[P_WATCH] = 1.0 if params.watchdog else 0.0
+        self.prm[P_TRACK] = 1.0 if params.track_energy else 0.0
+        self.prm[P_MAXDISP] = params.watchdog_max_disp
+        self._inv_mass = 1.0 / b.mass
+        self._inv_inertia = 1.0 / b.inertia
+        self._fc = np.zeros((n, 3))
+        self._tc = np.zeros((n, 3))
+        self._EN = np.zeros((n, NEN))
+        self._EN[:, EN_DRIFT : EN_DRIFT + 3] = b.vel
+        self._EN[:, EN_DRIFT + 3 : EN_DRIFT + 6] = b.angvel
+        self._EN[:, EN_VPREV : EN_VPREV + 3] = b.vel
+        self._EN[:, EN_VPREV + 3 : EN_VPREV + 6] = b.angvel
+        self._ACC = np.zeros(NACC)
+        self._IST = np.zeros(NIST, dtype=np.int64)
+        self._maxidx = np.zeros(n, dtype=np.int64)
+        self._bond_tab = np.ascontiguousarray(materials.bond, dtype=np.int64)
+        self._cn = materials.normal_strength
+        self._cs = materials.shear_strength
+        self._CI = np.zeros((0, NCI), dtype=np.int64)
+        self._CF = np.zeros((0, NCF))
+        self._nc = 0
+        self.n_rebuilds = 0
+        self.n_capacity_growths = 0
+        self._rebuild()
+        initial_bonds(
+            self._nc,
+            self._CI,
+            self._CF,
+            self._act,
+            self._n_act,
+            b.pos,
+            b.radius,
+            b.role,
+            b.index,
+            b.reconnect,
+            self._maxidx,
+            b.quat,
+            self._tol,
+        )
+        self._check_initial_overlap()
+        # time step: P-wave estimate and the rotation limit of the initial strong bonds
+        c = self.contacts()
+        strong = c["kind"] == STRONG
+        k = np.flatnonzero(self._CI[: self._nc, CI_FLAGS] & F_LIVE)[strong]
+        k_rot = np.maximum(self._CF[k, CF_KR], self._CF[k, CF_KTW])
+        self.pwave_dt = critical_dt(b)
+        self.rotational_dt = rotational_dt(
+            b.inertia, b.dynamic, b.blocked, c["i"][strong], c["j"][strong], k_rot
+        )
+        crit = min(self.pwave_dt, self.rotational_dt)
+        self.critical_dt = crit
+        if params.dt is None:
+            dt = params.dt_safety * crit
+        else:
+            dt = float(params.dt)
+            if dt > crit:
+                raise ConfigError(
+                    f"DEMParams.dt = {dt:.6g} s is above the critical time step {crit:.6g} s "
+                    f"(min of the P-wave estimate {self.pwave_dt:.6g} s and the bond-rotation "
+                    f"limit {self.rotational_dt:.6g} s); allowed (0, {crit:.6g}] s"
+                )
+        self._dt = dt
+        self.prm[P_DT] = dt
+
+    # ------------------------------------------------------------------ internals
+    def _check_initial_overlap(self):
+        """Largest initial overlap of a pair with a dynamic body (``initial_overlap``);
+        refused above DEMParams.max_initial_overlap (relative to the smaller radius)."""
+        b = self.bodies
+        rows = np.arange(self._nc)
+        i = self._CI[rows, CI_I]
+        j = self._CI[rows, CI_J]
+        d = np.linalg.norm(b.pos[j] - b.pos[i], axis=1)
+        rmin = np.minimum(b.radius[i], b.radius[j])
+        un = b.radius[i] + b.radius[j] - d
+        rel = un / rmin
+        rel[~(b.dynamic[i] | b.dynamic[j])] = -np.inf
+        self.initial_overlap = {"i": -1, "j": -1, "overlap": 0.0, "relative": 0.0}
+        if rel.size == 0 or not rel.max() > 0.0:
+            return
+        k = int(np.argmax(rel))
+        self.initial_overlap = {
+            "i": int(i[k]),
+            "j": int(j[k]),
+            "overlap": float(un[k]),
+            "relative": float(rel[k]),
+        }
+        lim = self.params.max_initial_overlap
+        if rel[k] > lim:
+            raise ConfigError(
+                f"initial overlap of bodies {int(i[k])} and {int(j[k])} is {un[k]:.4g} m "
+                f"({rel[k]:.4g} of the smaller radius), above DEMParams.max_initial_overlap "
+                f"= {lim:g}; allowed [0, 1] (raise it to accept a pre-compressed packing)"
+            )
+
+    def _rebuild(self):
+        b = self.bodies
+        if not np.all(np.isfinite(b.pos)):
+            bad = int(np.flatnonzero(~np.all(np.isfinite(b.pos), axis=1))[0])
+            raise InstabilityError(
+                f"non-finite position of body {bad}",
+                step=self.n_steps,
+                body=bad,
+                quantity="position",
+            )
+        # capacity: max_contacts_per_body per body (each row is shared by two bodies),
+        # never shrinking; rebuild() allocates more rows when the list needs them
+        cap = max(self.params.max_contacts_per_body * b.n // 2, self._CI.shape[0])
+        CI, CF, nc, act, n_act = rebuild(
+            b.pos,
+            b.radius,
+            self._skin,
+            self._CI,
+            self._CF,
+            self._nc,
+            b.role,
+            b.material,
+            b.young,
+            b.ks_ratio,
+            b.friction,
+            self._bond_tab,
+            self._cn,
+            self._cs,
+            float(self.params.alpha_kr),
+            float(self.params.alpha_ktw),
+            cap,
+        )
+        if CI.shape[0] > cap:
+            self.n_capacity_growths += 1  # more candidate pairs than the capacity: grown
+        self._CI, self._CF, self._nc, self._act, self._n_act = CI, CF, int(nc), act, int(n_act)
+        self._pos_build = b.pos.copy()
+        self._IST[S_REBUILD] = 0
+        self.n_rebuilds += 1
+
+    def _coerce_writable(self):
+        b = self.bodies
+        n = b.n
+        for name, dt in _WRITABLE.items():
+            a = getattr(b, name)
+            shape = (n,) if name == "reconnect" else (n, 3)
+            if not isinstance(a, np.ndarray) or a.dtype != dt or not a.flags.c_contiguous:
+                a = np.ascontiguousarray(a, dtype=dt)
+                setattr(b, name, a)
+            if a.shape != shape:
+                raise ConfigError(f"Bodies.{name} has shape {a.shape}, expected {shape}")
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, n: int = 1) -> None:
+        """Run n DEM steps (one njit call between Verlet rebuilds). Raises InstabilityError."""
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+            raise ConfigError(f"step(n): n must be an integer >= 0, got {n!r}")
+        self._coerce_writable()
+        b = self.bodies
+        left = int(n)
+        while left > 0:
+            done, status = run_steps(
+                left,
+                b.pos,
+                b.vel,
+                b.angvel,
+                b.quat,
+                b.radius,
+                b.mass,
+                b.inertia,
+                self._inv_mass,
+                self._inv_inertia,
+                b.dynamic,
+                b.blocked,
+                b.force,
+                b.torque,
+                b.role,
+                b.index,
+                b.reconnect,
+                self._CI,
+                self._CF,
+                self._nc,
+                self._act,
+                self._n_act,
+                self._fc,
+                self._tc,
+                self._EN,
+                self._pos_build,
+                self._maxidx,
+                self._ACC,
+                self._IST,
+                self.prm,
+            )
+            left -= int(done)
+            if status == RUN_UNSTABLE:
+                body = int(self._IST[S_BAD_BODY])
+                qty = QTY_NAMES.get(int(self._IST[S_BAD_QTY]), "state")
+                step = int(self._IST[S_BAD_STEP])
+                raise InstabilityError(
+                    f"DEM unstable at step {step}: {qty} of body {body} is non-finite or moved "
+                    f"more than {self.params.watchdog_max_disp} r in one step "
+                    f"(dt = {self._dt:.4g} s, critical {self.critical_dt:.4g} s)",
+                    step=step,
+                    body=body,
+                    quantity=qty,
+                )
+            if status == RUN_REBUILD:
+                self._rebuild()
+
+    # ------------------------------------------------------------------ drivers
+    def _ids(self, ids) -> np.ndarray:
+        ids = np.atleast_1d(np.asarray(ids))
+        if ids.dtype.kind not in "iu":
+            raise ConfigError(f"ids must be integers, got dtype {ids.dtype}")
+        if ids.size and (ids.min() < 0 or ids.max() >= self.bodies.n):
+            raise ConfigError(f"ids must be in 0..{self.bodies.n - 1}")
+        return ids.astype(np.int64)
+
+    @staticmethod
+    def _vec(name, v, k) -> np.ndarray:
+        v = np.asarray(v, dtype=np.float64)
+        try:
+            v = np.broadcast_to(v, (k, 3))
+        except ValueError:
+            raise ConfigError(f"{name} must have shape (3,) or ({k}, 3), got {v.shape}") from None
+        if not np.all(np.isfinite(v)):
+            raise ConfigError(f"{name} contains NaN or inf")
+        return v
+
+    def set_torque(self, ids, torque) -> None:
+        """External torque on bodies ``ids``, N m ((k,3) or broadcast (3,)); kept until changed."""
+        ids = self._ids(ids)
+        self.bodies.torque[ids] = self._vec("torque", torque, ids.size)
+
+    def set_force(self, ids, force) -> None:
+        """External force on bodies ``ids``, N ((k,3) or broadcast (3,)); kept until changed."""
+        ids = self._ids(ids)
+        self.bodies.force[ids] = self._vec("force", force, ids.size)
+
+    def set_velocity(self, ids, vel, angvel=None) -> None:
+        """Prescribed velocity (m/s) and optionally angular velocity (rad/s) of kinematic bodies."""
+        ids = self._ids(ids)
+        if np.any(self.bodies.dynamic[ids]):
+            raise ConfigError("set_velocity: only kinematic bodies (dynamic=False) can be driven")
+        self.bodies.vel[ids] = self._vec("vel", vel, ids.size)
+        if angvel is not None:
+            self.bodies.angvel[ids] = self._vec("angvel", angvel, ids.size)
+
+    # ------------------------------------------------------------------ outputs
+    @property
+    def dt(self) -> float:
+        """Time step, s."""
+        return self._dt
+
+    @property
+    def time(self) -> float:
+        """Simulated time, s."""
+        return float(self._ACC[A_TIME])
+
+    @property
+    def n_steps(self) -> int:
+        return int(self._IST[S_NSTEPS])
+
+    @property
+    def n_contacts(self) -> int:
+        """Number of live interactions."""
+        return int(np.count_nonzero(self._CI[: self._nc, CI_FLAGS] & F_LIVE))
+
+    @property
+    def capacity(self) -> int:
+        """Rows allocated for the Verlet list / contact state (grows, never drops rows)."""
+        return int(self._CI.shape[0])
+
+    @property
+    def n_broken(self) -> int:
+        """Number of bonds broken by strength so far (tension or shear)."""
+        return int(self._IST[S_NBREAK])
+
+    @property
+    def body_forces(self) -> np.ndarray:
+        """(N,3) contact force on each body at the last step, N."""
+        return self._fc.copy()
+
+    @property
+    def body_torques(self) -> np.ndarray:
+        """(N,3) contact torque (forces at contact points + bond moments) per body, N m."""
+        return self._tc.copy()
+
+    def reaction_force(self, group: int) -> np.ndarray:
+        """(3,) N: sum of contact forces on the kinematic bodies of ``group`` (the force the
+        scene exerts on them)."""
+        b = self.bodies
+        sel = (b.group == int(group)) & ~b.dynamic
+        return self._fc[sel].sum(axis=0)
+
+    def reaction_forces(self) -> dict[int, np.ndarray]:
+        """{group: (3,) N} for every group that has kinematic bodies."""
+        b = self.bodies
+        return {int(g): self.reaction_force(int(g)) for g in np.unique(b.group[~b.dynamic])}
+
+    def _live(self) -> np.ndarray:
+        return np.flatnonzero(self._CI[: self._nc, CI_FLAGS] & F_LIVE)
+
+    def unbalanced_force(self) -> float:
+        """Yade's unbalancedForce: mean |F_contact + F_ext| over dynamic bodies divided by the
+        mean |Fn n + Fs| over live contacts (0 if there are no forces at all)."""
+        b = self.bodies
+        res = np.linalg.norm((self._fc + b.force)[b.dynamic], axis=1)
+        num = float(res.mean()) if res.size else 0.0
+        c = self.contacts()
+        if c["i"].size == 0:
+            return 0.0 if num == 0.0 else float("inf")
+        f = np.linalg.norm(c["fn"][:, None] * c["normal"] + c["fs"], axis=1)
+        den = float(f.mean())
+        if den == 0.0:
+            return 0.0 if num == 0.0 else float("inf")
+        return num / den
+
+    def contacts(self) -> dict:
+        """Live interactions: i, j (ids), kind (NO_BOND/WEAK/STRONG), fn (N, > 0 compression),
+        fs (k,3) N, overlap (m), normal (k,3), moment_bending (k,3) N m, moment_twist (k,) N m."""
+        k = self._live()
+        CI, CF = self._CI, self._CF
+        return {
+            "i": CI[k, CI_I].copy(),
+            "j": CI[k, CI_J].copy(),
+            "kind": CI[k, CI_KIND].astype(np.int8),
+            "fn": CF[k, CF_FN].copy(),
+            "fs": CF[k, CF_FS : CF_FS + 3].copy(),
+            "overlap": CF[k, CF_UN].copy(),
+            "normal": CF[k, CF_NP : CF_NP + 3].copy(),
+            "moment_bending": CF[k, CF_MB : CF_MB + 3].copy(),
+            "moment_twist": CF[k, CF_MT].copy(),
+        }
+
+    def weak_partners(self, i: int) -> np.ndarray:
+        """Sorted ids of the bodies weakly bonded to body i."""
+        c = self.contacts()
+        w = c["kind"] == WEAK
+        return np.sort(np.concatenate([c["j"][w & (c["i"] == i)], c["i"][w & (c["j"] == i)]]))
+
+    def bond_partners(self, i: int, kind: int) -> np.ndarray:
+        """Sorted ids of the bodies bonded to body i with the given kind (WEAK or STRONG)."""
+        c = self.contacts()
+        w = c["kind"] == kind
+        return np.sort(np.concatenate([c["j"][w & (c["i"] == i)], c["i"][w & (c["j"] == i)]]))
+
+    def stress(self) -> np.ndarray:
+        """(N,3,3) Pa, Yade's bodyStressTensors (:func:`catomenv.physics.stress.body_stress`)."""
+        return body_stress(self.bodies.radius, self._CI, self._CF, self._nc)
+
+    def energy(self) -> dict:
+        """Energy ledger, J (see :mod:`catomenv.physics.energy`).
+
+        Keys: kinetic, elastic (and elastic_normal/_shear/_bending/_twist),
+        friction_dissipation, damping_dissipation, fracture_dissipation, torque_work,
+        external_work, kinematic_work, constraint_work, boundary_work (= external +
+        kinematic + constraint), balance_error (0 before the first step).
+        """
+        if not self.params.track_energy:
+            raise ConfigError("energy(): the ledger is off (DEMParams.track_energy=False)")
+        b = self.bodies
+        a = self._ACC
+        en, es, eb, et = elastic_parts(self._CF, self._nc)
+        kin = kinetic_energy(b.vel, b.angvel, b.mass, b.inertia, b.dynamic, self._EN)
+        bal = 0.0
+        if self._IST[S_REFSET]:
+            bal = (
+                ledger_sum(
+                    b.vel, b.angvel, b.mass, b.inertia, b.dynamic, self._EN, self._CF, self._nc, a
+                )
+                - a[A_REF]
+            )
+        return {
+            "kinetic": float(kin),
+            "elastic": float(en + es + eb + et),
+            "elastic_normal": float(en),
+            "elastic_shear": float(es),
+            "elastic_bending": float(eb),
+            "elastic_twist": float(et),
+            "friction_dissipation": float(a[A_FRIC]),
+            "damping_dissipation": float(a[A_DAMP]),
+            "fracture_dissipation": float(a[A_FRAC]),
+            "torque_work": float(a[A_TORQUE]),
+            "external_work": float(a[A_EXT]),
+            "kinematic_work": float(a[A_KIN]),
+            "constraint_work": float(a[A_CON]),
+            "boundary_work": float(a[A_EXT] + a[A_KIN] + a[A_CON]),
+            "balance_error": float(bal),
+        }

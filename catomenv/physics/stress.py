@@ -1,0 +1,43 @@
+"""Per-body stress tensors as Yade's ``bodyStressTensors`` (Shop::getStressLWForEachBody)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .layout import CF_FN, CF_FS, CF_NP, CF_UN, CI_FLAGS, CI_I, CI_J, F_LIVE
+
+
+@njit(cache=True, error_model="numpy")
+def body_stress(radius, CI, CF, nc):
+    """sigma_b = (1/V_b) sum_c f_c (x) l_c, Pa, V_b = 4/3 pi r_b^3.
+
+    f_c is the contact force on body b and l_c the branch vector from its centre to the
+    contact point, (R1 - un/2) n for body 1 and -(R2 - un/2) n for body 2. Compression is
+    negative (Yade's sign). Moments do not contribute (as in Yade).
+    """
+    n = radius.shape[0]
+    s = np.zeros((n, 3, 3))
+    for k in range(nc):
+        if CI[k, CI_FLAGS] & F_LIVE == 0:
+            continue
+        i = CI[k, CI_I]
+        j = CI[k, CI_J]
+        nv = CF[k, CF_NP : CF_NP + 3]  # normal of the last force evaluation
+        un = CF[k, CF_UN]
+        f = CF[k, CF_FN] * nv + CF[k, CF_FS : CF_FS + 3]  # force on body 2
+        a1 = radius[i] - 0.5 * un
+        a2 = radius[j] - 0.5 * un
+        for p in range(3):
+            for q in range(3):
+                # body 1: (-f) (x) (a1 n); body 2: f (x) (-a2 n)
+                s[i, p, q] -= a1 * f[p] * nv[q]
+                s[j, p, q] -= a2 * f[p] * nv[q]
+    for b in range(n):
+        v = 4.0 / 3.0 * math.pi * radius[b] ** 3
+        for p in range(3):
+            for q in range(3):
+                s[b, p, q] /= v
+    return s
