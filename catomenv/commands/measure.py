@@ -1,0 +1,76 @@
+"""``catomenv measure CONFIG [--out DIR]``: run the quasi-static DEM program of a scene config.
+
+Writes ``DIR/force.csv`` (``dH_m``, ``lifting_N``, ``yield_N``, for primitives ``h_m``,
+the analytic values alongside, convergence flags and steps per point) and
+``DIR/force.png`` (measured curves with the analytic curve overlaid), and prints a summary
+(wall time, steps, largest deviation from the analytic curve).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError
+
+
+def add_arguments(p):
+    p.add_argument("config", help="scene config (YAML), e.g. configs/primitive_m1.yaml")
+    p.add_argument("--out", default=None, help="output directory (default: out/<config name>)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override a config value, e.g. --set module.mu=0.1 (repeatable)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def parse_overrides(items: list[str]) -> dict:
+    """``["module.mu=0.1", "scene.window=double"]`` -> {"module.mu": 0.1, ...} (YAML values)."""
+    import yaml
+
+    out = {}
+    for it in items:
+        if "=" not in it:
+            raise ConfigError(f"--set expects SECTION.KEY=VALUE, got {it!r}")
+        k, v = it.split("=", 1)
+        out[k.strip()] = yaml.safe_load(v)
+    return out
+
+
+def deviation_summary(cols: dict) -> dict:
+    """Largest relative deviation (-) of DEM from the analytic lifting / yield force."""
+    out = {}
+    for key, ref in (("lifting_N", "analytic_lifting_N"), ("yield_N", "analytic_yield_N")):
+        a, b = cols[key], cols[ref]
+        ok = np.isfinite(a) & np.isfinite(b) & (np.abs(b) > 0)
+        out[f"max_rel_dev_{key[:-2]}"] = (
+            float(np.max(np.abs(a[ok] / b[ok] - 1))) if ok.any() else None
+        )
+    return out
+
+
+def run(args) -> int:
+    from ..config import load_config
+    from ..measure import measure_curve, plot_curve, write_csv
+
+    cfg = load_config(args.config)
+    if args.set:
+        cfg = cfg.with_overrides(parse_overrides(args.set))
+    out = Path(args.out or Path("out") / cfg.name)
+    out.mkdir(parents=True, exist_ok=True)
+    cols, info = measure_curve(cfg, progress=not args.no_progress)
+    write_csv(out / "force.csv", cols)
+    plot_curve(out / "force.png", cols, f"{cfg.name}: E = {cfg.module.E / 1e6:g} MPa, "
+               f"mu = {cfg.module.mu:g}", cfg.scene.r)  # fmt: skip
+    info.update(deviation_summary(cols))
+    info["ms_per_point"] = 1e3 * info["wall_s"] / max(info["points"], 1)
+    (out / "summary.json").write_text(json.dumps(info, indent=2, default=float))
+    for k, v in info.items():
+        print(f"{k:24s} {v:.6g}" if isinstance(v, float) else f"{k:24s} {v}")
+    print(f"wrote {out / 'force.csv'} and {out / 'force.png'}")
+    return 0

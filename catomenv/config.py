@@ -1,0 +1,286 @@
+"""Typed, validated scene and measurement configurations loaded from YAML.
+
+A config file has five sections; every key is checked, unknown keys are refused by name
+(:func:`catomenv.validation.check_keys`) and every value is range-checked. The leaf keys
+``mu``, ``E``, ``tau``, ``r``, ``Nz``, ``Nx`` and ``window`` are a contract shared with the
+other catomenv tools; all the other keys are documented below and in ``docs/reproduction.md``.
+
+.. code-block:: yaml
+
+    name: square_8x2_single          # free text, used for output names
+    scene:
+      kind: square                   # primitive_m1 | square | pump
+      r: 65.0e-6                     # module radius r, m (Sec. 4)
+      Nz: 8                          # square: height in modules (without the two planes);
+                                     # pump: number of active modules in the column
+      Nx: 2                          # square: number of concentric layers (Sec. 2.3.1)
+      window: single                 # square: single (1x1, p = 2) | double (1x2, p = 3)
+      h_start_r: 0.0                 # primitive_m1: initial local h of Eq. (16), units of r
+      column_below: 2                # primitive_m1/pump: fixed modules below the start
+      column_above: 2                # primitive_m1/pump: fixed modules above (climbing room)
+      planar: false                  # pump: block the out-of-plane DOFs of the actives
+    module:
+      E: 100.0e6                     # Young's modulus, Pa (kn = E r, Yade's Ip2)
+      mu: 0.2                        # Coulomb friction coefficient (tan of friction angle)
+      ks_ratio: 0.3                  # ks/kn (Yade's 'poisson')
+      mass: 0.69e-9                  # module mass, kg (Sec. 2.1)
+    actuation:
+      tau: 16.0e-12                  # torque of every active module, N m (Sec. 4)
+    dem:
+      damping: 0.3                   # Cundall local damping (Yade NewtonIntegrator)
+      dt_safety: 0.5                 # dt = dt_safety * PWave time step
+      mass_scale: 1.0                # density scaling factor (quasi-static forces unchanged)
+    program:
+      kind: lifting_yield            # lifting | lifting_yield (Sec. 4.1, Fig. 7)
+      dH_start_r: 0.0                # first measured elongation, units of r
+      dH_end_r: 8.0                  # last measured elongation, units of r
+      n_points: 81                   # measured points (lifting; and yield if requested)
+      back_r: 0.002                  # yield program: wall moved back by back_r * r
+      speed: 0.05                    # wall speed during the fast move, m/s
+      creep_s0: 2.5                  # final slow approach, units of s0 = tau/(ks r)
+      creep_steps: 3000              # DEM steps of the final approach
+      unbalanced_tol: 1.0e-4         # equilibrium: unbalanced-force ratio below this
+      force_rtol: 1.0e-4             # ... and the wall force changed less than this (rel.)
+      check_every: 100               # DEM steps between equilibrium checks
+      max_relax_steps: 200000        # give up relaxing after this many steps (then flagged)
+      average_steps: 100             # steps over which the wall force is averaged (C-D)
+
+See :mod:`catomenv.measure.quasistatic` for why the final approach is slow.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from .errors import ConfigError
+from .validation import check_choice, check_int, check_keys, check_real
+
+SCENE_KINDS = ("primitive_m1", "square", "pump")
+WINDOWS = ("single", "double")
+PROGRAM_KINDS = ("lifting", "lifting_yield")
+
+
+def _window_name(value) -> str:
+    """Accept ``single``/``double`` or the analytic module's 1/2 (p = 2/3 of Eq. (4))."""
+    if value in (1, "1"):
+        return "single"
+    if value in (2, "2"):
+        return "double"
+    return check_choice("scene.window", value, WINDOWS)
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """Geometry of one paper scene (lengths in m, counts in modules)."""
+
+    kind: str = "square"
+    r: float = 65e-6
+    Nz: int = 8
+    Nx: int = 2
+    window: str = "single"
+    h_start_r: float = 0.0
+    column_below: int = 2
+    column_above: int = 2
+    planar: bool = False
+
+    def __post_init__(self):
+        check_choice("scene.kind", self.kind, SCENE_KINDS)
+        check_real("scene.r", self.r, 0.0, None, lo_open=True, unit="m")
+        lo_nz = 1 if self.kind == "pump" else 2
+        check_int("scene.Nz", self.Nz, lo_nz, 512)
+        check_int("scene.Nx", self.Nx, 1, 64)
+        object.__setattr__(self, "window", _window_name(self.window))
+        # M-I, k = 1: h in [-h0, 2r - h0) within one attachment (Appendix A.1, Eq. (2)).
+        check_real("scene.h_start_r", self.h_start_r, -1.0176, 0.9823)
+        check_int("scene.column_below", self.column_below, 1, 64)
+        check_int("scene.column_above", self.column_above, 1, 512)
+        if not isinstance(self.planar, bool):
+            raise ConfigError(f"scene.planar must be true or false, got {self.planar!r}")
+
+    @property
+    def window_int(self) -> int:
+        """1 (single, p = 2) or 2 (double, p = 3), the analytic module's convention."""
+        return 1 if self.window == "single" else 2
+
+
+@dataclass(frozen=True)
+class ModuleConfig:
+    """Material of every module: E (Pa), mu (-), ks_ratio (-), mass (kg)."""
+
+    E: float = 100e6
+    mu: float = 0.0
+    ks_ratio: float = 0.3
+    mass: float = 0.69e-9
+
+    def __post_init__(self):
+        check_real("module.E", self.E, 1e5, 1e12, unit="Pa")
+        check_real("module.mu", self.mu, 0.0, 2.0)
+        check_real("module.ks_ratio", self.ks_ratio, 0.0, 1.0, lo_open=True)
+        check_real("module.mass", self.mass, 0.0, None, lo_open=True, unit="kg")
+
+
+@dataclass(frozen=True)
+class ActuationConfig:
+    """Actuation torque tau (N m), the same for all active modules (Sec. 3.2)."""
+
+    tau: float = 16e-12
+
+    def __post_init__(self):
+        check_real("actuation.tau", self.tau, 0.0, 1e-6, lo_open=True, unit="N m")
+
+
+@dataclass(frozen=True)
+class DEMConfig:
+    """Integrator settings: Cundall damping (-), dt safety factor (-), density scaling (-)."""
+
+    damping: float = 0.3
+    dt_safety: float = 0.5
+    mass_scale: float = 1.0
+
+    def __post_init__(self):
+        check_real("dem.damping", self.damping, 0.0, 0.95)
+        check_real("dem.dt_safety", self.dt_safety, 0.0, 1.0, lo_open=True)
+        check_real("dem.mass_scale", self.mass_scale, 1e-3, 1e6)
+
+
+@dataclass(frozen=True)
+class ProgramConfig:
+    """Quasi-static loading program of Sec. 4.1 (Fig. 7); lengths in units of r."""
+
+    kind: str = "lifting_yield"
+    dH_start_r: float = 0.0
+    dH_end_r: float = 8.0
+    n_points: int = 81
+    back_r: float = 0.002
+    speed: float = 0.05
+    creep_s0: float = 2.5
+    creep_steps: int = 3000
+    unbalanced_tol: float = 1e-4
+    force_rtol: float = 1e-4
+    check_every: int = 100
+    max_relax_steps: int = 200000
+    average_steps: int = 100
+
+    def __post_init__(self):
+        check_choice("program.kind", self.kind, PROGRAM_KINDS)
+        check_real("program.dH_start_r", self.dH_start_r, 0.0, 1e4)
+        check_real("program.dH_end_r", self.dH_end_r, self.dH_start_r, 1e4)
+        check_int("program.n_points", self.n_points, 1, 100000)
+        check_real("program.back_r", self.back_r, 0.0, 1.0, lo_open=True)
+        check_real("program.speed", self.speed, 0.0, 100.0, lo_open=True, unit="m/s")
+        check_real("program.creep_s0", self.creep_s0, 0.0, 1e6)
+        check_int("program.creep_steps", self.creep_steps, 1, 10**8)
+        check_real("program.unbalanced_tol", self.unbalanced_tol, 0.0, 1.0, lo_open=True)
+        check_real("program.force_rtol", self.force_rtol, 0.0, 1.0, lo_open=True)
+        check_int("program.check_every", self.check_every, 1, 10**7)
+        check_int("program.max_relax_steps", self.max_relax_steps, 1, 10**9)
+        check_int("program.average_steps", self.average_steps, 1, 10**7)
+
+
+@dataclass(frozen=True)
+class Config:
+    """A whole config file: scene, module material, actuation, DEM and loading program."""
+
+    name: str = "unnamed"
+    scene: SceneConfig = field(default_factory=SceneConfig)
+    module: ModuleConfig = field(default_factory=ModuleConfig)
+    actuation: ActuationConfig = field(default_factory=ActuationConfig)
+    dem: DEMConfig = field(default_factory=DEMConfig)
+    program: ProgramConfig = field(default_factory=ProgramConfig)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def with_overrides(self, overrides: dict[str, Any]) -> Config:
+        """New config with dotted keys replaced, e.g. ``{"module.mu": 0.1}`` (validated)."""
+        d = self.to_dict()
+        for key, value in overrides.items():
+            parts = key.split(".")
+            if len(parts) != 2 or parts[0] not in _SECTIONS:
+                raise ConfigError(
+                    f"override key {key!r} must be 'section.key' with section one of "
+                    f"{sorted(_SECTIONS)}"
+                )
+            check_keys(parts[0], [parts[1]], [f.name for f in fields(_SECTIONS[parts[0]])])
+            d[parts[0]][parts[1]] = value
+        return config_from_dict(d)
+
+
+_SECTIONS = {
+    "scene": SceneConfig,
+    "module": ModuleConfig,
+    "actuation": ActuationConfig,
+    "dem": DEMConfig,
+    "program": ProgramConfig,
+}
+
+
+def _section(name: str, cls, data) -> Any:
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"section {name!r} must be a mapping, got {type(data).__name__}")
+    check_keys(f"section {name!r}", data, [f.name for f in fields(cls)])
+    kw = {}
+    for f in fields(cls):
+        if f.name in data:
+            v = data[f.name]
+            # YAML reads 65e-6 as a string; accept numeric strings for float fields.
+            if f.type in ("float",) and isinstance(v, str):
+                try:
+                    v = float(v)
+                except ValueError:
+                    raise ConfigError(f"{name}.{f.name} must be a real number, got {v!r}") from None
+            if f.type == "int":
+                v = check_int(f"{name}.{f.name}", v)
+            kw[f.name] = v
+    return cls(**kw)
+
+
+def config_from_dict(data: dict[str, Any]) -> Config:
+    """Validate a nested mapping into a :class:`Config` (unknown keys refused by name)."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"a config must be a mapping, got {type(data).__name__}")
+    data = copy.deepcopy(data)
+    check_keys("the config", data, ["name", *list(_SECTIONS)])
+    name = data.get("name", "unnamed")
+    if not isinstance(name, str) or not name:
+        raise ConfigError(f"name must be a non-empty string, got {name!r}")
+    sections = {k: _section(k, cls, data.get(k)) for k, cls in _SECTIONS.items()}
+    return Config(name=name, **sections)
+
+
+def load_config(path: str | Path) -> Config:
+    """Read and validate a YAML config file (see the module docstring for the keys)."""
+    import yaml
+
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"config file {str(p)!r} does not exist")
+    try:
+        data = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"config file {str(p)!r} is not valid YAML: {exc}") from None
+    return config_from_dict(data or {})
+
+
+def configs_dir() -> Path:
+    """The repository's ``configs/`` directory (one YAML per paper scene)."""
+    return Path(__file__).resolve().parent.parent / "configs"
+
+
+__all__ = [
+    "Config",
+    "SceneConfig",
+    "ModuleConfig",
+    "ActuationConfig",
+    "DEMConfig",
+    "ProgramConfig",
+    "config_from_dict",
+    "load_config",
+    "configs_dir",
+    "replace",
+]

@@ -1,0 +1,70 @@
+"""Fig. 17: lifting force of the Nz = 10 pump (mu = 0.04) for three Young's moduli.
+
+``configs/pump_nz10.yaml`` at E = 1, 10, 100 MPa (the paper does not print its three
+values), one elongation cycle, against Eqs. (6)-(7). The sawtooth teeth (force drops) are
+counted on the DEM and on the analytic curve sampled at the same points; a shorter column
+(Nz = 4) shows that the number of teeth follows Nz.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import analytic as an
+from ..measure import write_csv
+from ..measure.efficiency import curve_efficiency
+from ._dem import base_config, long_table, plt, rel_dev, run_many
+
+TITLE = "Fig. 17: pump actuator Nz = 10, mu = 0.04, DEM for three E vs analytic sawtooth"
+
+
+def count_teeth(f, drop=0.1) -> int:
+    """Number of sudden drops: F[k+1] < (1 - drop) F[k] (the teeth of the sawtooth)."""
+    f = np.asarray(f, dtype=float)
+    ok = np.isfinite(f[1:]) & np.isfinite(f[:-1])
+    return int(np.sum(ok & (f[1:] < (1.0 - drop) * f[:-1])))
+
+
+def run(out_dir, quick: bool = False) -> list[dict]:
+    base = base_config("pump_nz10")
+    prog = {"program.n_points": 21} if quick else {}
+    Es = (10e6, 100e6) if quick else (1e6, 10e6, 100e6)
+    jobs = [(f"Nz10_E{E / 1e6:g}MPa", base.with_overrides({"module.E": E, **prog})) for E in Es]
+    jobs.append(("Nz4_E100MPa", base.with_overrides({"scene.Nz": 4, **prog})))
+    res = run_many([c for _, c in jobs])
+    runs = [(lab, cfg, c) for (lab, cfg), (c, _) in zip(jobs, res)]
+    write_csv(out_dir / "fig17.csv", long_table(runs))
+    r = base.scene.r
+    p = plt()
+    fig, ax = p.subplots(figsize=(7.5, 4.2))
+    dd = np.linspace(0, 2 * r, 801)
+    ax.plot(dd / r, an.pump_force(dd, r, base.actuation.tau, 10, base.module.mu) * 1e6, "k-",
+            lw=1, label="analytic Nz = 10")  # fmt: skip
+    for (lab, _, c), st in zip(runs[:-1], ("b.--", "g.--", "r.--")):
+        ax.plot(c["dH_m"] / r, c["lifting_N"] * 1e6, st, ms=3, label=f"DEM {lab}")
+    ax.set_xlabel("dH / r")
+    ax.set_ylabel("lifting force (uN)")
+    ax.set_title(TITLE, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out_dir / "fig17.png", dpi=120)
+    p.close(fig)
+    rows = []
+    for (lab, cfg, c), (_, info) in zip(runs, res):
+        dv = np.abs(rel_dev(c["lifting_N"], c["analytic_lifting_N"]))
+        eta = curve_efficiency(cfg, c)
+        rows.append(
+            {
+                "run": lab,
+                "teeth_dem": count_teeth(c["lifting_N"]),
+                "teeth_analytic_same_points": count_teeth(c["analytic_lifting_N"]),
+                "jumps_analytic_exact": int(an.pump_breakpoints(r, cfg.scene.Nz).size),
+                "median_dev_pct": 100 * float(np.nanmedian(dv)),
+                "max_dev_pct": 100 * float(np.nanmax(dv)),
+                "eta_dem": eta["eta_dem"],
+                "eta_analytic": eta["eta_analytic"],
+                "wall_s": info["wall_s"],
+            }
+        )
+    return rows

@@ -1,0 +1,445 @@
+"""Quasi-static DEM force measurement of Sec. 4.1 (Fig. 7): lifting and lifting-plus-yield.
+
+One increment of the lifting program (A-B-C-D of Fig. 7):
+
+1. **A-B move**: the upper wall moves by ``dz - creep`` at ``program.speed``;
+2. **B-C relax**: the wall stops and the actuator pushes against it until the unbalanced-
+   force ratio (Yade's ``unbalancedForce``) is below ``10 * unbalanced_tol``;
+3. **final approach** (our addition, see below): the wall creeps the last ``creep`` metres
+   in ``creep_steps`` steps, then relaxes again until the ratio is below
+   ``unbalanced_tol`` *and* the wall force changed by less than ``force_rtol`` between two
+   checks ``check_every`` steps apart (an equilibrium criterion, not a hold time, so one
+   config works across E and mu);
+4. **C-D measure**: the wall force is averaged over ``average_steps`` steps.
+
+The yield program adds D-E-F-G: the wall moves *down* by ``back_r * r`` with the same
+three phases (the creep downwards), and the averaged force is the yield force at
+``dH - back_r r``.
+
+Why the creep: with friction the static state is not unique -- any tangential force
+inside the Coulomb cone is an equilibrium. The rigid formulas (Appendix A.1.2) describe
+the limit state reached by monotone sliding (eps = +1 lifting, -1 yield). After a fast
+move the structure overshoots and rings, its contacts slip back and forth and it comes to
+rest somewhere inside the cone (we measured 6-60 % errors on M-I at mu = 0.2 without it).
+A final approach whose ringing amplitude ``v/omega`` is far below the contact slip length
+``mu Fn/ks`` leaves every sliding contact at the limit. The creep length is set in units of
+``s0 = tau/(ks r)`` (the tangential spring stretch under the force tau/r), so the same
+setting works for every E: ``creep = creep_s0 * s0``. Cost: ``creep_steps`` per point.
+
+Deactivation: a module that has rolled past the last module of its rolling line up to the
+alignment of B, A and C (``alpha >= alpha_align - 0.25 deg``, Fig. 4(e), end of group 2 of
+Sec. 3.1.1) stops pushing; the driver then releases it (torque 0, reconnect RELEASE). So
+does a module at the end of its line that touches another active module: in 3-D, the two
+modules rolling round a corner module of the inner layer (and the four round a module of
+the central line) meet at alpha = 45 deg and jam there, a contact the planar rigid model
+does not have (it lets group 2 roll on to 60 deg). Without the release the unbreakable
+weak bond would drag the jammed module along with the frame it hangs on into the window
+of the other frame (mN forces; a real weak bond of a few uN would break, Sec. 2.1).
+
+The measured force is the vertical force that the *dynamic* bodies exert on the upper
+wall's kinematic bodies (contacts between two kinematic bodies, e.g. a pump's measuring
+device overlapping the kinematic walls, act on nothing and are left out).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..physics import RECONNECT_RELEASE, WEAK, DEMParams, Simulation
+from ..scenes.scene import Scene
+
+
+@dataclass(frozen=True)
+class Approach:
+    """Numerical settings of one quasi-static increment (SI; see the module docstring)."""
+
+    speed: float = 0.05  # m/s, wall speed of the fast move
+    creep_s0: float = 2.5  # final approach length in units of s0 = tau/(ks r)
+    creep_steps: int = 3000  # steps of the final approach
+    unbalanced_tol: float = 1e-4  # equilibrium: unbalanced-force ratio below this
+    force_rtol: float = 1e-4  # ... and a relative force change below this
+    check_every: int = 100  # steps between equilibrium checks
+    max_relax_steps: int = 200000  # relaxation budget per phase
+    average_steps: int = 100  # C-D: steps over which the force is averaged
+    average_samples: int = 10  # force samples in the average
+
+    @classmethod
+    def from_program(cls, p) -> Approach:
+        return cls(
+            speed=p.speed,
+            creep_s0=p.creep_s0,
+            creep_steps=p.creep_steps,
+            unbalanced_tol=p.unbalanced_tol,
+            force_rtol=p.force_rtol,
+            check_every=p.check_every,
+            max_relax_steps=p.max_relax_steps,
+            average_steps=p.average_steps,
+        )
+
+
+@dataclass
+class Point:
+    """One measured point: wall position dH (m), force (N), cost and convergence."""
+
+    dH: float
+    force: float
+    steps: int
+    converged: bool
+    unbalanced: float
+
+
+@dataclass
+class ForceCurve:
+    """Result of a loading program: lifting (and yield) points, SI."""
+
+    lifting: list[Point] = field(default_factory=list)
+    yielding: list[Point] = field(default_factory=list)
+    steps: int = 0
+    dt: float = 0.0
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        out = {
+            "dH_m": np.array([p.dH for p in self.lifting]),
+            "lifting_N": np.array([p.force for p in self.lifting]),
+            "lifting_converged": np.array([p.converged for p in self.lifting]),
+            "lifting_steps": np.array([p.steps for p in self.lifting]),
+        }
+        if self.yielding:
+            out["dH_yield_m"] = np.array([p.dH for p in self.yielding])
+            out["yield_N"] = np.array([p.force for p in self.yielding])
+            out["yield_converged"] = np.array([p.converged for p in self.yielding])
+            out["yield_steps"] = np.array([p.steps for p in self.yielding])
+        return out
+
+
+class QuasiStaticDriver:
+    """A DEM :class:`Simulation` of a :class:`Scene` driven by the program of Sec. 4.1.
+
+    The scene's torques are applied (``tau * torque_axis``); ``dH`` (m) is the current
+    displacement of the upper wall from the start. Both drivers, :func:`run_program` and the
+    elastic fidelity (:class:`catomenv.fidelity.elastic.ElasticBackend`), use
+    :meth:`increment`.
+    """
+
+    def __init__(
+        self,
+        scene: Scene,
+        *,
+        damping: float = 0.3,
+        dt_safety: float = 0.5,
+        approach: Approach | None = None,
+        track_energy: bool = False,
+    ):
+        self.scene = scene
+        scene.apply_torques()
+        self.sim = Simulation(
+            scene.bodies,
+            scene.materials,
+            DEMParams(dt_safety=dt_safety, damping=damping, track_energy=track_energy),
+        )
+        self.approach = approach or Approach()
+        self.dH = 0.0
+        self.steps = 0
+        b = self.sim.bodies
+        self._wall = scene.upper_ids
+        self._wall_mask = np.zeros(b.n, dtype=bool)
+        self._wall_mask[self._wall] = True
+        ks = float(np.median(b.ks_ratio * b.young * b.radius))
+        self.s0 = scene.tau / (ks * scene.r) if ks > 0 else 0.0
+        self.creep_factor = creep_factor(scene)
+        # a kinematic upper body overlapping other kinematic bodies (pump device)?
+        self._filter = bool(scene.meta.get("device_id") is not None)
+        self._act_of = np.full(b.n, -1, dtype=np.int64)
+        self._act_of[scene.active_ids] = np.arange(scene.n_active)
+        self.released = np.zeros(scene.n_active, dtype=bool)
+        self.align_margin = math.radians(0.25)
+
+    def reset_controls(self) -> None:
+        """Torques back to ``tau * torque_axis`` on the modules that have not deactivated."""
+        sc = self.scene
+        tq = sc.tau * sc.torque_axis * (~self.released)[:, None]
+        self.sim.set_torque(sc.active_ids, tq)
+
+    def rolling_angles(self, c: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(alpha, partner): rolling angle (rad, Eq. (17)) of every active module about its
+        weak partner(s), measured in the plane (roll_radial, z) with the climbing direction
+        positive; partner = first weakly bonded body (-1 and alpha NaN if none)."""
+        sim, sc = self.sim, self.scene
+        c = sim.contacts() if c is None else c
+        w = c["kind"] == WEAK
+        i, j = c["i"][w], c["j"][w]
+        n = sc.n_active
+        acc = np.zeros((n, 3))
+        cnt = np.zeros(n)
+        first = np.full(n, -1, dtype=np.int64)
+        for a_, p_ in ((i, j), (j, i)):
+            k = self._act_of[a_]
+            sel = k >= 0
+            np.add.at(acc, k[sel], sim.bodies.pos[p_[sel]])
+            np.add.at(cnt, k[sel], 1.0)
+            first[k[sel]] = p_[sel]
+        alpha = np.full(n, np.nan)
+        ok = cnt > 0
+        d = sim.bodies.pos[sc.active_ids[ok]] - acc[ok] / cnt[ok, None]
+        x = np.einsum("ij,ij->i", d, sc.roll_radial[ok])
+        alpha[ok] = np.arctan2(sc.rolling_direction[ok] * d[:, 2], x)
+        return alpha, first
+
+    def check_deactivation(self) -> int:
+        """Release modules past the end of their rolling line at alignment; return how many."""
+        sc = self.scene
+        if self.released.all():
+            return 0
+        # cheap pre-check: is any module next to the end of its rolling line?
+        pos = self.sim.bodies.pos
+        ends = sc.line_end[:, 0]
+        near = np.linalg.norm(pos[sc.active_ids] - pos[ends], axis=1) < 2.2 * sc.r * 1.2
+        if not near[~self.released].any():
+            return 0
+        c = self.sim.contacts()
+        alpha, partner = self.rolling_angles(c)
+        at_end = (partner[:, None] == sc.line_end).any(axis=1) & (partner >= 0)
+        # touching another active module (3-D only: two modules rolling round the same
+        # corner module meet at alpha = 45 deg, four round a module of the central line)
+        ka, kb = self._act_of[c["i"]], self._act_of[c["j"]]
+        both = (ka >= 0) & (kb >= 0) & (c["fn"] > 0.0)
+        touch = np.zeros(sc.n_active, dtype=bool)
+        touch[ka[both]] = True
+        touch[kb[both]] = True
+        new = at_end & ~self.released & ((alpha >= sc.alpha_align - self.align_margin) | touch)
+        if new.any():
+            self.released |= new
+            ids = sc.active_ids[new]
+            self.sim.bodies.reconnect[ids] = RECONNECT_RELEASE
+            self.sim.set_torque(ids, (0.0, 0.0, 0.0))
+        return int(new.sum())
+
+    # ------------------------------------------------------------------ primitives
+    @property
+    def creep(self) -> float:
+        """Length of the final approach, m (``creep_s0 * tau/(ks r) * creep_factor``)."""
+        return self.approach.creep_s0 * self.s0 * self.creep_factor
+
+    @property
+    def creep_steps(self) -> int:
+        """Steps of the final approach (``creep_steps * sqrt(creep_factor)``)."""
+        return int(round(self.approach.creep_steps * math.sqrt(self.creep_factor)))
+
+    def wall_force(self) -> float:
+        """Vertical force (N, + = pushing the wall up) exerted by dynamic bodies on the wall."""
+        sim = self.sim
+        if not self._filter:
+            return float(sim.reaction_force(self.scene.upper_group)[2])
+        c = sim.contacts()
+        dyn = sim.bodies.dynamic
+        f = c["fn"][:, None] * c["normal"] + c["fs"]  # force on body j
+        on_j = self._wall_mask[c["j"]] & dyn[c["i"]]
+        on_i = self._wall_mask[c["i"]] & dyn[c["j"]]
+        return float(f[on_j, 2].sum() - f[on_i, 2].sum())
+
+    def unbalanced(self) -> float:
+        """Yade's unbalanced-force ratio over the contacts that touch a dynamic body (-).
+
+        mean |F_contact + F_ext| over dynamic bodies / mean |Fn n + Fs| over live contacts
+        with at least one dynamic body. Contacts between two kinematic bodies (a pump's
+        device overlapping its kinematic walls) are left out of the mean: they would make
+        the ratio meaninglessly small.
+        """
+        sim = self.sim
+        if not self._filter:
+            return sim.unbalanced_force()
+        b = sim.bodies
+        res = np.linalg.norm((sim.body_forces + b.force)[b.dynamic], axis=1)
+        c = sim.contacts()
+        keep = b.dynamic[c["i"]] | b.dynamic[c["j"]]
+        f = np.linalg.norm(c["fn"][keep, None] * c["normal"][keep] + c["fs"][keep], axis=1)
+        num = float(res.mean()) if res.size else 0.0
+        den = float(f.mean()) if f.size else 0.0
+        if den == 0.0:
+            return 0.0 if num == 0.0 else math.inf
+        return num / den
+
+    def _set_wall_velocity(self, vz: float) -> None:
+        self.sim.set_velocity(self._wall, (0.0, 0.0, vz))
+
+    def move(self, dz: float, n_steps: int | None = None) -> int:
+        """Move the wall by dz (m) at ``approach.speed`` (or in exactly n_steps), then stop."""
+        if dz == 0.0:
+            return 0
+        dt = self.sim.dt
+        n = n_steps or max(1, int(math.ceil(abs(dz) / (self.approach.speed * dt))))
+        self._set_wall_velocity(dz / (n * dt))
+        left = n
+        while left > 0:
+            k = min(left, self.approach.check_every)
+            self.sim.step(k)
+            left -= k
+            self.check_deactivation()
+        self._set_wall_velocity(0.0)
+        self.dH += dz
+        self.steps += n
+        return n
+
+    def relax(self, tol: float, rtol: float) -> tuple[int, bool, float]:
+        """Step until unbalanced < tol and |dF| <= rtol |F| (checked every check_every steps).
+
+        Returns (steps, converged, last unbalanced ratio).
+        """
+        a = self.approach
+        n = 0
+        f_prev = None
+        ub = math.inf
+        while n < a.max_relax_steps:
+            self.sim.step(a.check_every)
+            n += a.check_every
+            self.check_deactivation()
+            f = self.wall_force()
+            ub = self.unbalanced()
+            if ub < tol and f_prev is not None and abs(f - f_prev) <= rtol * max(abs(f), 1e-300):
+                self.steps += n
+                return n, True, ub
+            f_prev = f
+        self.steps += n
+        return n, False, ub
+
+    def average(self) -> float:
+        """Wall force (N) averaged over ``average_steps`` steps (C-D of Fig. 7)."""
+        a = self.approach
+        k = max(1, min(a.average_samples, a.average_steps))
+        per = max(1, a.average_steps // k)
+        total = 0.0
+        for _ in range(k):
+            self.sim.step(per)
+            total += self.wall_force()
+        self.steps += per * k
+        return total / k
+
+    def increment(self, dz: float) -> Point:
+        """Move the wall by dz (m; + up = lifting, - down = yield) and measure at equilibrium.
+
+        Fast move of ``dz - creep`` (sign of dz), coarse relaxation, slow creep, fine
+        relaxation, average (see the module docstring). Returns the :class:`Point`.
+        """
+        a = self.approach
+        s = 1.0 if dz >= 0 else -1.0
+        creep = min(self.creep, abs(dz)) if dz != 0 else self.creep
+        n0 = self.steps
+        self.move(dz - s * creep if abs(dz) > creep else 0.0)
+        self.relax(10.0 * a.unbalanced_tol, 10.0 * a.force_rtol)
+        self.move(s * creep, n_steps=self.creep_steps)
+        _, ok, ub = self.relax(a.unbalanced_tol, a.force_rtol)
+        f = self.average()
+        return Point(self.dH, f, self.steps - n0, ok, ub)
+
+
+def creep_factor(scene: Scene) -> float:
+    """Scale of the final approach with the frames' compliance (-), 1 for the 8 x 2 actuator.
+
+    The wall's creep must make every sliding contact slip by more than its slip length
+    although part of it is taken up by the elastic frames; their compliance grows with the
+    height and falls with the number of columns. Measured: 8x2 needs creep_s0 ~ 10, 16x1
+    ~ 40-100 (creep_s0 = 10 leaves friction unmobilised there: +11 % lifting force).
+    The slip lengths grow with mu too (8x2 at mu = 0.5: +21 % lifting force at dH = 0.8 r
+    with creep_s0 = 10, +2 % with 25). ``((Nz + 2)/10)^2 * 2/Nx * max(1, mu/0.2)`` for
+    square actuators; ``max(1, Nz/10)`` for the pump, whose normal forces grow along the
+    column (Nz = 10, mu = 0.04: peak force +24..37 % above Eq. (6) with creep_s0 = 10,
+    within 3 % with 30); 1 for primitives. The steps scale with its square root, so that
+    the creep speed stays low.
+    """
+    if scene.kind == "pump":
+        return max(1.0, scene.meta["Nz"] / 10.0)
+    if scene.kind != "square":
+        return 1.0
+    nz, nx = scene.meta["Nz"], scene.meta["Nx"]
+    mu = float(scene.meta.get("mu", 0.0))
+    return max(1.0, ((nz + 2) / 10.0) ** 2 * 2.0 / nx) * max(1.0, mu / 0.2)
+
+
+def driver_from_config(cfg, scene: Scene | None = None) -> QuasiStaticDriver:
+    """A :class:`QuasiStaticDriver` for a validated :class:`catomenv.config.Config`."""
+    from ..scenes import build_scene
+
+    scene = scene or build_scene(cfg)
+    return QuasiStaticDriver(
+        scene,
+        damping=cfg.dem.damping,
+        dt_safety=cfg.dem.dt_safety,
+        approach=Approach.from_program(cfg.program),
+    )
+
+
+def run_program(cfg, progress: bool = False, scene: Scene | None = None) -> ForceCurve:
+    """Run the config's loading program (Sec. 4.1, Fig. 7) and return the force curve.
+
+    ``program.kind = lifting``: A-B-C-D at each of ``n_points`` wall positions from
+    ``dH_start_r`` to ``dH_end_r`` (units of r). ``lifting_yield`` adds D-E-F-G after each
+    lifting point (yield force at ``dH - back_r r``). The first point is measured after a
+    creep upwards, so friction is mobilised even at dH = 0.
+    """
+    p = cfg.program
+    drv = driver_from_config(cfg, scene)
+    r = cfg.scene.r
+    targets = np.linspace(p.dH_start_r * r, p.dH_end_r * r, p.n_points)
+    curve = ForceCurve(dt=drv.sim.dt)
+    a = drv.approach
+    drv.relax(10 * a.unbalanced_tol, 10 * a.force_rtol)  # settle the initial contacts
+    it = targets
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(targets, desc=cfg.name, unit="pt", leave=False)
+    back = p.back_r * r
+    for target in it:
+        dz = target - drv.dH
+        if dz < drv.creep:
+            dz = drv.creep  # always approach from below (friction mobilised upwards)
+        curve.lifting.append(drv.increment(dz))
+        if p.kind == "lifting_yield":
+            if drv.dH - back < back and cfg.scene.kind != "primitive_m1":
+                # compressing the initial, touching lattice is not a yield state (the
+                # frames would be pushed into each other): no yield point at dH ~ 0
+                curve.yielding.append(Point(drv.dH - back, math.nan, 0, True, 0.0))
+            else:
+                curve.yielding.append(drv.increment(-back))
+    curve.steps = drv.steps
+    return curve
+
+
+def analytic_columns(cfg, dH: np.ndarray, dH_yield: np.ndarray | None = None) -> dict:
+    """Rigid-model forces (N) alongside a measured curve: Eqs. (1)-(5), (6)-(7), (16).
+
+    Keys: ``analytic_lifting_N``, ``analytic_frictionless_N``, and with ``dH_yield``
+    ``analytic_yield_N``; for the M-I primitive also ``h_m`` (local h of Eq. (16), m) and
+    ``h_yield_m``.
+    """
+    from .. import analytic as an
+    from ..scenes import mi_local_h
+
+    sc, mu, tau, r = cfg.scene, cfg.module.mu, cfg.actuation.tau, cfg.scene.r
+
+    def force(d, m, eps):
+        d = np.asarray(d, dtype=float)
+        if sc.kind == "primitive_m1":
+            return an.f_I(mi_local_h(sc.h_start_r * r + d, r), r, tau, m, eps, 1.0)
+        if sc.kind == "square":
+            return an.square_force(np.maximum(d, 0.0), r, tau, sc.Nz, sc.Nx, m, eps,
+                                   sc.window_int)  # fmt: skip
+        if sc.kind == "pump":
+            return an.pump_force(np.maximum(d, 0.0) + sc.h_start_r * r, r, tau, sc.Nz, m, eps)
+        raise ConfigError(f"no analytic model for scene.kind = {sc.kind!r}")
+
+    out = {
+        "analytic_lifting_N": force(dH, mu, 1),
+        "analytic_frictionless_N": force(dH, 0.0, 1),
+    }
+    if dH_yield is not None:
+        out["analytic_yield_N"] = force(dH_yield, mu, -1)
+    if sc.kind == "primitive_m1":
+        out["h_m"] = mi_local_h(sc.h_start_r * r + np.asarray(dH), r)
+        if dH_yield is not None:
+            out["h_yield_m"] = mi_local_h(sc.h_start_r * r + np.asarray(dH_yield), r)
+    return out

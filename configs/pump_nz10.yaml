@@ -1,0 +1,37 @@
+# Fig. 17: one-column pump actuator with counter-rotating modules, Nz = 10 active modules,
+# mu = 0.04, one elongation cycle (dH from 0 to 2r). The figure compares three Young's
+# moduli (catomenv reproduce fig17 sweeps E = 1, 10, 100 MPa; the paper does not print them).
+name: pump_nz10
+scene:
+  kind: pump
+  r: 65.0e-6
+  Nz: 10
+  h_start_r: 0.0
+  column_below: 1
+  column_above: 2
+  planar: false
+module:
+  E: 100.0e6
+  mu: 0.04
+  ks_ratio: 0.3
+  mass: 0.69e-9
+actuation:
+  tau: 16.0e-12
+dem:
+  damping: 0.3
+  dt_safety: 0.8
+  mass_scale: 1.0
+program:
+  kind: lifting
+  dH_start_r: 0.0
+  dH_end_r: 2.0
+  n_points: 101
+  back_r: 0.002
+  speed: 0.5
+  creep_s0: 30.0
+  creep_steps: 3000
+  unbalanced_tol: 1.0e-3
+  force_rtol: 1.0e-3
+  check_every: 200
+  max_relax_steps: 100000
+  average_steps: 100

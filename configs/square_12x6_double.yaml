@@ -1,0 +1,33 @@
+# Fig. 15: sigma_zz of the 12 x 6 double-window actuator at dH = 0 and dH = r.
+name: square_12x6_double
+scene:
+  kind: square
+  r: 65.0e-6
+  Nz: 12
+  Nx: 6
+  window: double
+module:
+  E: 100.0e6
+  mu: 0.1
+  ks_ratio: 0.3
+  mass: 0.69e-9
+actuation:
+  tau: 16.0e-12
+dem:
+  damping: 0.3
+  dt_safety: 0.8
+  mass_scale: 1.0
+program:
+  kind: lifting_yield
+  dH_start_r: 0.0
+  dH_end_r: 1.0
+  n_points: 2
+  back_r: 0.002
+  speed: 0.05
+  creep_s0: 10.0
+  creep_steps: 3000
+  unbalanced_tol: 1.0e-3
+  force_rtol: 1.0e-3
+  check_every: 200
+  max_relax_steps: 100000
+  average_steps: 100

@@ -1,0 +1,35 @@
+# Fig. 8: 8 x 2 single-window square linear actuator, mu = 0.2, E = 200 MPa (the figure also
+# shows E = 50 MPa and the frictionless curve: catomenv reproduce fig8 runs those variants).
+# 250 modules, 48 active (Eqs. (4)-(5): n_x = 12 per row, 4 rows). Four elongation cycles.
+name: square_8x2_single
+scene:
+  kind: square
+  r: 65.0e-6
+  Nz: 8
+  Nx: 2
+  window: single
+module:
+  E: 200.0e6
+  mu: 0.2
+  ks_ratio: 0.3
+  mass: 0.69e-9
+actuation:
+  tau: 16.0e-12
+dem:
+  damping: 0.3
+  dt_safety: 0.8
+  mass_scale: 1.0
+program:
+  kind: lifting_yield
+  dH_start_r: 0.0
+  dH_end_r: 8.0
+  n_points: 41
+  back_r: 0.002
+  speed: 0.05
+  creep_s0: 10.0
+  creep_steps: 3000
+  unbalanced_tol: 1.0e-3
+  force_rtol: 1.0e-3
+  check_every: 200
+  max_relax_steps: 100000
+  average_steps: 100
