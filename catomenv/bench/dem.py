@@ -37,6 +37,13 @@ def add_arguments(p):
     p.add_argument("--repeat", type=int, default=3, help="timed repetitions (best is kept)")
     p.add_argument("--scaling", action="store_true", help="also time 1e3, 1e4, 1e5 modules")
     p.add_argument("--no-yade", action="store_true", help="skip the Yade reference run")
+    p.add_argument(
+        "--small",
+        action="store_true",
+        help="only the per-step cost of a 7-body M-I-like scene (ns/step, with and without "
+        "the energy ledger)",
+    )
+    p.add_argument("--small-steps", type=int, default=200000, help="timed steps of --small")
 
 
 def packing(nx: int, ny: int, nz: int, young: float = YOUNG, torque_every: int = 7):
@@ -50,6 +57,107 @@ def packing(nx: int, ny: int, nz: int, young: float = YOUNG, torque_every: int =
     b.torque[(ids % torque_every == 0) & b.dynamic, 2] = TORQUE
     mt = MaterialTable.from_pairs(1, {(0, 0): STRONG}, normal_strength=1e12, shear_strength=1e12)
     return b, mt
+
+
+def mi_scene(column: int = 5, alpha_deg: float = 30.0):
+    """Bodies and MaterialTable of a 7-body M-I-like primitive (Appendix A.1, k = 1).
+
+    A kinematic column B of ``column`` strongly bonded modules at x = 0, z = 2r m
+    (m = -column+3 .. 2, B_0 at the origin); the active module A weakly bonded to B_0 at
+    2r (cos alpha, 0, sin alpha), torque tau about -y, planar (y and x, z rotations
+    blocked); a kinematic module C of the other frame at (2r, 0, 2r + h) touching A
+    (frictional contact, mu = 0.3). Indices ascend up the column, A and C have index 0.
+    """
+    from ..physics import (
+        ACTIVE,
+        BLOCK_RX,
+        BLOCK_RZ,
+        BLOCK_Y,
+        FIXED,
+        STRONG,
+        WEAK,
+        Bodies,
+        MaterialTable,
+    )
+
+    a = np.radians(alpha_deg)
+    d = 2.0 * R
+    zs = d * np.arange(-column + 3, 3)
+    # h at which A (at alpha on B_0) touches C: Eqs. (17)-(18) inverted, k = 1
+    xi = np.sin(a) + np.sqrt(1.0 - (1.0 - np.cos(a)) ** 2)
+    h = d * xi - d
+    pos = np.zeros((column + 2, 3))
+    pos[:column, 2] = zs
+    pos[column] = [d * np.cos(a), 0.0, d * np.sin(a)]
+    pos[column + 1] = [d, 0.0, d + h]
+    n = column + 2
+    role = np.full(n, FIXED)
+    role[column] = ACTIVE
+    material = np.zeros(n, dtype=np.int32)
+    material[column] = 1
+    material[column + 1] = 2
+    index = np.zeros(n, dtype=np.int64)
+    index[:column] = np.arange(1, column + 1)
+    dynamic = np.zeros(n, dtype=bool)
+    dynamic[column] = True
+    blocked = np.zeros(n, dtype=np.uint8)
+    blocked[column] = BLOCK_Y | BLOCK_RX | BLOCK_RZ
+    b = Bodies.spheres(
+        pos, R, MASS, YOUNG, ks_ratio=0.3, friction=0.3, role=role, material=material,
+        index=index, dynamic=dynamic, blocked=blocked,
+    )  # fmt: skip
+    b.torque[column] = [0.0, -TORQUE, 0.0]
+    mt = MaterialTable.from_pairs(3, {(0, 0): STRONG, (0, 1): WEAK})
+    return b, mt
+
+
+def time_small(steps, repeat, **params):
+    """CPU and wall ns per step of Simulation.step(steps) on :func:`mi_scene`."""
+    from ..physics import DEMParams, Simulation
+
+    b, mt = mi_scene()
+    sim = Simulation(b, mt, DEMParams(**params))
+    sim.step(100)  # compile / load the cache
+    wall, cpu = _best_time(lambda: sim.step(steps), repeat)
+    c = sim.contacts()
+    return {
+        "params": params,
+        "n_bodies": int(b.n),
+        "n_contacts": int(sim.n_contacts),
+        "kinds": [int(k) for k in c["kind"]],
+        "steps": int(steps),
+        "ns_per_step": wall / steps * 1e9,
+        "cpu_ns_per_step": cpu / steps * 1e9,
+        "steps_per_s": steps / wall,
+    }
+
+
+def run_small(args) -> dict:
+    """``--small``: ns per step of the 7-body M-I-like scene (:func:`mi_scene`)."""
+    steps = check_int("--small-steps", args.small_steps, 1, 10**9)
+    repeat = check_int("--repeat", args.repeat, 1, 100)
+    variants = [("energy ledger on", {"track_energy": True})]
+    variants.append(("energy ledger off", {"track_energy": False}))
+    variants.append(("ledger on, skip kinematic pairs", {"skip_kinematic_pairs": True}))
+    variants.append(
+        ("ledger off, skip kinematic pairs", {"track_energy": False, "skip_kinematic_pairs": True})
+    )
+    rows = [(name, time_small(steps, repeat, **kw)) for name, kw in variants]
+    r0 = rows[0][1]
+    print(
+        f"M-I-like scene: {r0['n_bodies']} bodies, {r0['n_contacts']} live contacts "
+        f"(kinds {r0['kinds']}), {steps} steps, single thread"
+    )
+    print(f"{'variant':34s} {'steps/s':>10s} {'ns/step':>9s} {'CPU ns/step':>11s}")
+    for name, r in rows:
+        print(f"{name:34s} {r['steps_per_s']:10.0f} {r['ns_per_step']:9.1f} "
+              f"{r['cpu_ns_per_step']:11.1f}")  # fmt: skip
+    result = {"small": {name: r for name, r in rows}}
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bench-small.json").write_text(json.dumps(result, indent=2))
+    print(f"wrote {out / 'bench-small.json'}")
+    return result
 
 
 def _best_time(fn, repeat):
@@ -180,6 +288,8 @@ def scaling(repeat):
 
 
 def run(args) -> dict:
+    if args.small:
+        return run_small(args)
     nx = check_int("--nx", args.nx, 1, 200)
     ny = check_int("--ny", args.ny, 1, 200)
     nz = check_int("--nz", args.nz, 2, 200)

@@ -59,32 +59,49 @@ def max_neighbour_index(act, n_act, CI, role, index, maxidx):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def can_attach(a, b, role, index, maxidx):
-    """Whether module a may attach to neighbour b (materials already cohere): Sec. 3.3."""
-    if role[a] != _ACTIVE:
-        return True
-    return index[b] == maxidx[a]
+def rule_kind(pk, cur, act_i, act_j, rec_i, rec_j, idx_i, idx_j, max_i, max_j):
+    """Bond kind a live pair should have now (Sec. 3.3), or -1 for 'keep as is' (HOLD).
+
+    Scalars only (so that the per-row loop carries no array reference counting):
+    ``pk`` the table's kind for the pair, ``cur`` its current kind, ``act_*`` whether each
+    body is ACTIVE, ``rec_*`` their reconnect modes, ``idx_*`` their indices, ``max_*``
+    the highest neighbour index of each (read only for ACTIVE bodies). A module may attach
+    to a neighbour if it is FIXED, or if that neighbour has the highest index among all its
+    neighbours; the pair coheres when both may attach.
+    """
+    if pk == _NO_BOND:
+        return _NO_BOND
+    if pk == _WEAK:
+        mi = rec_i if act_i else 0
+        mj = rec_j if act_j else 0
+        if mi == _RELEASE or mj == _RELEASE:
+            return _NO_BOND
+        if mi == _HOLD or mj == _HOLD:
+            return cur if cur == _NO_BOND else -1
+    ok_i = (not act_i) or idx_j == max_i
+    ok_j = (not act_j) or idx_i == max_j
+    if ok_i and ok_j:
+        return pk
+    return _NO_BOND
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def wanted_bond(k, CI, role, index, reconnect, maxidx):
-    """Bond kind pair k should have now: the rule, or -1 for 'keep as is' (HOLD)."""
-    pk = CI[k, CI_PAIRKIND]
-    if pk == _NO_BOND:
-        return _NO_BOND
+    """:func:`rule_kind` of contact row k (bond kind it should have, -1 = keep)."""
     i = CI[k, CI_I]
     j = CI[k, CI_J]
-    if pk == _WEAK:
-        mi = reconnect[i] if role[i] == _ACTIVE else 0
-        mj = reconnect[j] if role[j] == _ACTIVE else 0
-        if mi == _RELEASE or mj == _RELEASE:
-            return _NO_BOND
-        if mi == _HOLD or mj == _HOLD:
-            cur = CI[k, CI_KIND]
-            return cur if cur == _NO_BOND else -1
-    if can_attach(i, j, role, index, maxidx) and can_attach(j, i, role, index, maxidx):
-        return pk
-    return _NO_BOND
+    return rule_kind(
+        CI[k, CI_PAIRKIND],
+        CI[k, CI_KIND],
+        role[i] == _ACTIVE,
+        role[j] == _ACTIVE,
+        reconnect[i],
+        reconnect[j],
+        index[i],
+        index[j],
+        maxidx[i],
+        maxidx[j],
+    )
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -107,18 +124,49 @@ def release_bond(k, CI, CF):
     CF[k, CF_MT] = 0.0
 
 
+@njit(cache=True, error_model="numpy")
+def change_bond(k, want, CI, CF, quat):
+    """Give live contact k the bond kind ``want`` != its current one (release the old
+    bond first, :func:`release_bond`; a new bond is not made if cohesion was broken by
+    strength, :func:`set_bond`). A real call: it runs only when the rule changes a bond."""
+    if CI[k, CI_KIND] != _NO_BOND:
+        release_bond(k, CI, CF)
+    if want != _NO_BOND:
+        set_bond(k, want, CI, CF, quat)
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def apply_rule(k, CI, CF, role, index, reconnect, maxidx, quat):
     """Apply the Sec. 3.3 rule to live contact k: create, keep or break its bond."""
     want = wanted_bond(k, CI, role, index, reconnect, maxidx)
-    if want < 0:
+    if want < 0 or want == CI[k, CI_KIND]:
         return
-    cur = CI[k, CI_KIND]
-    if want == cur:
-        return
-    if want == _NO_BOND:
-        release_bond(k, CI, CF)
-    else:
-        if cur != _NO_BOND:
-            release_bond(k, CI, CF)
-        set_bond(k, want, CI, CF, quat)
+    change_bond(k, want, CI, CF, quat)
+
+
+@njit(cache=True, error_model="numpy")
+def rule_pass(act, n_act, CI, CF, role, index, reconnect, maxidx, quat):
+    """:func:`apply_rule` on every live row listed in ``act`` (after
+    :func:`max_neighbour_index`), written out so that the loop touches the arrays directly
+    (an inlined helper taking arrays costs atomic reference-count updates per row)."""
+    for a in range(n_act):
+        k = act[a]
+        if CI[k, CI_FLAGS] & F_LIVE == 0:
+            continue
+        i = CI[k, CI_I]
+        j = CI[k, CI_J]
+        cur = CI[k, CI_KIND]
+        want = rule_kind(
+            CI[k, CI_PAIRKIND],
+            cur,
+            role[i] == _ACTIVE,
+            role[j] == _ACTIVE,
+            reconnect[i],
+            reconnect[j],
+            index[i],
+            index[j],
+            maxidx[i],
+            maxidx[j],
+        )
+        if want >= 0 and want != cur:
+            change_bond(k, want, CI, CF, quat)

@@ -215,6 +215,23 @@ def init_pair_row(
 
 
 @njit(cache=True, error_model="numpy")
+def drop_kinematic_pairs(pi, pj, cnt, dynamic, role):
+    """Remove (in place, order kept) the pairs whose two bodies are kinematic and FIXED;
+    returns the new count (DEMParams.skip_kinematic_pairs). Pairs with an ACTIVE body are
+    kept: they count for the highest-neighbour-index rule of Sec. 3.3."""
+    m = 0
+    for a in range(cnt):
+        i = pi[a]
+        j = pj[a]
+        if not (dynamic[i] or dynamic[j]) and role[i] != _ACTIVE and role[j] != _ACTIVE:
+            continue
+        pi[m] = i
+        pj[m] = j
+        m += 1
+    return m
+
+
+@njit(cache=True, error_model="numpy")
 def rebuild(
     pos,
     radius,
@@ -233,15 +250,21 @@ def rebuild(
     alpha_kr,
     alpha_ktw,
     min_capacity,
+    dynamic,
+    skip_kinematic,
 ):
     """New contact arrays from the candidate pairs merged with the old rows.
 
     Both lists are sorted by (i, j); a pair present in both keeps its old row; old LIVE
-    rows absent from the candidates are kept too. Returns (CI, CF, n_contacts, act,
-    n_act) where ``act`` lists the rows with an active body (for the index rule).
+    rows absent from the candidates are kept too. With ``skip_kinematic``, candidate pairs
+    of two kinematic FIXED bodies get no row (:func:`drop_kinematic_pairs`). Returns (CI,
+    CF, n_contacts, act, n_act) where ``act`` lists the rows with an active body (for the
+    index rule).
     """
     n = pos.shape[0]
     pi, pj, cnt = candidate_pairs(pos, radius, skin)
+    if skip_kinematic:
+        cnt = drop_kinematic_pairs(pi, pj, cnt, dynamic, role)
     # count the merged size
     total = 0
     a = 0

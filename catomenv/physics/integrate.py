@@ -135,48 +135,56 @@ def check_inputs(pos, vel, angvel, watch, IST):
 
 
 @njit(cache=True, error_model="numpy")
-def integrate(
-    pos,
-    vel,
-    angvel,
-    quat,
-    radius,
-    mass,
-    inertia,
-    inv_mass,
-    inv_inertia,
-    dynamic,
-    blocked,
-    fc,
-    tc,
-    fext,
-    text,
-    EN,
-    pos_build,
-    ACC,
-    IST,
-    prm,
-):
-    """One NewtonIntegrator step for all bodies (see the module docstring).
+def newton_plain(vel, angvel, pos, mass, inv_mass, inv_inertia, dynamic, blocked, fc, tc,
+                 fext, text, dt, d):  # fmt: skip
+    """Velocities and positions of all bodies without the energy ledger (NewtonIntegrator).
 
-    Also flags a Verlet rebuild (IST[S_REBUILD]) when a body moved more than skin/2 since
-    the last build, and runs the watchdog. Returns the first unstable body or -1.
+    Same arithmetic as the tracked loop of :func:`integrate` (a = F/m, Cundall damping
+    :func:`cundall_damp`, v += dt a, x += dt v); the common case of a body with no blocked
+    DOF runs without the per-component bit tests.
     """
-    dt = prm[P_DT]
-    d = prm[P_DAMP]
-    track = prm[P_TRACK] > 0.0
-    acc_work = IST[S_REFSET] == 1
-    watch = prm[P_WATCH] > 0.0
-    maxdisp = prm[P_MAXDISP]
-    half2 = prm[P_HALFSKIN2]
+    for b in range(pos.shape[0]):
+        if dynamic[b]:
+            blk = blocked[b]
+            im = inv_mass[b]
+            ii = inv_inertia[b]
+            if blk == 0:
+                for c in range(3):
+                    a = cundall_damp((fc[b, c] + fext[b, c]) * im, vel[b, c], dt, d)
+                    vel[b, c] += dt * a
+                for c in range(3):
+                    a = cundall_damp((tc[b, c] + text[b, c]) * ii, angvel[b, c], dt, d)
+                    angvel[b, c] += dt * a
+            else:
+                for c in range(3):
+                    if blk & (1 << c) == 0:
+                        a = cundall_damp((fc[b, c] + fext[b, c]) * im, vel[b, c], dt, d)
+                        vel[b, c] += dt * a
+                    else:
+                        vel[b, c] += 0.0  # a = 0 on a blocked DOF (v + 0.0, as tracked)
+                for c in range(3):
+                    if blk & (8 << c) == 0:
+                        a = cundall_damp((tc[b, c] + text[b, c]) * ii, angvel[b, c], dt, d)
+                        angvel[b, c] += dt * a
+                    else:
+                        angvel[b, c] += 0.0
+        for c in range(3):
+            pos[b, c] += dt * vel[b, c]
+
+
+@njit(cache=True, error_model="numpy")
+def newton_tracked(vel, angvel, pos, mass, inertia, inv_mass, inv_inertia, dynamic, blocked,
+                   fc, tc, fext, text, EN, dt, d):  # fmt: skip
+    """Velocities and positions of all bodies with the trapezoidal works of the energy
+    ledger (module docstring). Returns (damping, torque, external, kinematic, constraint)
+    work sums, J x 2 (the caller halves them)."""
     w_damp = 0.0
     w_tq = 0.0
     w_ext = 0.0
     w_kin = 0.0
     w_con = 0.0
-    bad = -1
+    track = True
     n = pos.shape[0]
-    # 1. velocities (and the trapezoidal works), positions
     for b in range(n):
         blk = blocked[b]
         bd = 0.0  # per-body sums keep the loop-carried accumulator chains short
@@ -249,6 +257,62 @@ def integrate(
             w_ext += be
             w_kin += bk
             w_con += bc
+    return w_damp, w_tq, w_ext, w_kin, w_con
+
+
+@njit(cache=True, error_model="numpy")
+def integrate(
+    pos,
+    vel,
+    angvel,
+    quat,
+    radius,
+    mass,
+    inertia,
+    inv_mass,
+    inv_inertia,
+    dynamic,
+    blocked,
+    fc,
+    tc,
+    fext,
+    text,
+    EN,
+    pos_build,
+    ACC,
+    IST,
+    prm,
+):
+    """One NewtonIntegrator step for all bodies (see the module docstring).
+
+    Also flags a Verlet rebuild (IST[S_REBUILD]) when a body moved more than skin/2 since
+    the last build, and runs the watchdog. Returns the first unstable body or -1.
+    """
+    dt = prm[P_DT]
+    d = prm[P_DAMP]
+    track = prm[P_TRACK] > 0.0
+    acc_work = IST[S_REFSET] == 1
+    watch = prm[P_WATCH] > 0.0
+    maxdisp = prm[P_MAXDISP]
+    half2 = prm[P_HALFSKIN2]
+    w_damp = 0.0
+    w_tq = 0.0
+    w_ext = 0.0
+    w_kin = 0.0
+    w_con = 0.0
+    bad = -1
+    n = pos.shape[0]
+    # 1. velocities (and the trapezoidal works), positions
+    if track:
+        w_damp, w_tq, w_ext, w_kin, w_con = newton_tracked(
+            vel, angvel, pos, mass, inertia, inv_mass, inv_inertia, dynamic, blocked, fc, tc,
+            fext, text, EN, dt, d,
+        )  # fmt: skip
+    else:
+        newton_plain(
+            vel, angvel, pos, mass, inv_mass, inv_inertia, dynamic, blocked, fc, tc, fext,
+            text, dt, d,
+        )  # fmt: skip
     # 2. orientations, Verlet displacement check, watchdog (a short loop body, so that the
     #    latency chains of consecutive bodies overlap)
     rebuild = False

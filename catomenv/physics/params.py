@@ -45,6 +45,16 @@ class DEMParams:
         Largest initial overlap accepted between two bodies of which one is dynamic (a
         larger one would start the run with a violent repulsion); overlaps between
         kinematic bodies are ignored. See ``Simulation.initial_overlap``.
+    skip_kinematic_pairs : bool
+        Give no contact row to a pair of two kinematic (``dynamic=False``) FIXED bodies.
+        Such a pair cannot change the motion of any body (both move as prescribed), so the
+        dynamics are bit-identical; what changes: its force is missing from the contact
+        forces of those bodies (``body_forces``, ``reaction_force`` of a group that touches
+        another kinematic group, e.g. the strong bonds inside a kinematic column or between
+        two kinematic frames), from ``contacts()``, ``stress()`` and ``unbalanced_force``'s
+        mean contact force, and its elastic energy and the matching kinematic work leave
+        the energy ledger (the balance still closes). Pairs with an ACTIVE module are kept
+        (they count for the index rule of Sec. 3.3). Default False (Yade's behaviour).
     """
 
     dt: float | None = None
@@ -59,6 +69,7 @@ class DEMParams:
     alpha_ktw: float = 2.0
     track_energy: bool = True
     max_initial_overlap: float = 0.01
+    skip_kinematic_pairs: bool = False
 
     def __post_init__(self):
         if self.dt is not None:
@@ -73,7 +84,7 @@ class DEMParams:
                 f"DEMParams.detect_tol = {self.detect_tol!r} (both relative to r)"
             )
         check_int("DEMParams.max_contacts_per_body", self.max_contacts_per_body, 1, 1000)
-        for name in ("watchdog", "track_energy"):
+        for name in ("watchdog", "track_energy", "skip_kinematic_pairs"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise ConfigError(f"DEMParams.{name} must be True or False")
         check_real("DEMParams.watchdog_max_disp", self.watchdog_max_disp, 0.0, 1.0, lo_open=True)

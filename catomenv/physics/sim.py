@@ -269,6 +269,8 @@ class Simulation:
             float(self.params.alpha_kr),
             float(self.params.alpha_ktw),
             cap,
+            b.dynamic,
+            bool(self.params.skip_kinematic_pairs),
         )
         if CI.shape[0] > cap:
             self.n_capacity_growths += 1  # more candidate pairs than the capacity: grown

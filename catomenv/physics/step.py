@@ -19,8 +19,8 @@ from __future__ import annotations
 
 from numba import njit
 
-from .cohesion import apply_rule, max_neighbour_index, set_bond
-from .contact import contact_forces, pair_geometry, start_contact
+from .cohesion import apply_rule, max_neighbour_index, rule_pass, set_bond
+from .contact import contact_forces, pair_geometry, sphere_geometry, start_contact
 from .energy import ledger_sum
 from .integrate import check_inputs, integrate
 from .layout import (
@@ -60,7 +60,11 @@ def start_new_contacts(act, n_act, CI, CF, pos, radius):
         k = act[a]
         if CI[k, CI_FLAGS] & F_LIVE:
             continue
-        nx, ny, nz, dist, un = pair_geometry(CI[k, CI_I], CI[k, CI_J], pos, radius)
+        i = CI[k, CI_I]
+        j = CI[k, CI_J]
+        nx, ny, nz, dist, un = sphere_geometry(
+            pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], radius[i], radius[j]
+        )
         if un >= 0.0:
             start_contact(k, nx, ny, nz, CI, CF)
 
@@ -69,10 +73,7 @@ def start_new_contacts(act, n_act, CI, CF, pos, radius):
 def cohesion_pass(act, n_act, CI, CF, role, index, reconnect, maxidx, quat):
     """Sec. 3.3 rule on every live row with an active module (after max_neighbour_index)."""
     max_neighbour_index(act, n_act, CI, role, index, maxidx)
-    for a in range(n_act):
-        k = act[a]
-        if CI[k, CI_FLAGS] & F_LIVE:
-            apply_rule(k, CI, CF, role, index, reconnect, maxidx, quat)
+    rule_pass(act, n_act, CI, CF, role, index, reconnect, maxidx, quat)
 
 
 @njit(cache=True, error_model="numpy")

@@ -264,3 +264,32 @@ def test_large_initial_overlap_is_refused_unless_allowed(no_cohesion):
         Simulation(b, no_cohesion)
     sim = Simulation(b, no_cohesion, DEMParams(max_initial_overlap=0.1))
     assert sim.initial_overlap["relative"] == pytest.approx(0.05, rel=1e-9)
+
+
+def test_skip_kinematic_pairs_keeps_the_dynamics_and_drops_only_those_pairs():
+    """Kinematic column (strong bonds between kinematic modules, its foot pulled down) with
+    a pressed dynamic module bonded on top: skipping the kinematic-kinematic pairs leaves
+    the motion bit-identical; only those pairs vanish (their forces and elastic energy),
+    and the ledger still closes."""
+    mt = MaterialTable.from_pairs(1, {(0, 0): STRONG})
+    runs = {}
+    for skip in (False, True):
+        b = spheres([[0, 0, 0], [0, 0, 2], [0, 0, 4], [0, 0, 6]], dynamic=[False] * 3 + [True])
+        b.force[3] = [0.0, 0.0, -1e-7]
+        b.torque[3] = [0.0, TAU, 0.0]
+        b.vel[0] = [0.0, 0.0, -1e-4]  # stretches the kinematic bond (0, 1)
+        sim = Simulation(b, mt, DEMParams(skip_kinematic_pairs=skip))
+        sim.step(3000)
+        runs[skip] = sim
+    full, skip = runs[False], runs[True]
+    assert np.array_equal(full.bodies.pos, skip.bodies.pos)
+    assert np.array_equal(full.bodies.quat, skip.bodies.quat)
+    pairs = lambda s: sorted(zip(s.contacts()["i"].tolist(), s.contacts()["j"].tolist()))
+    assert pairs(full) == [(0, 1), (1, 2), (2, 3)]
+    assert pairs(skip) == [(2, 3)]
+    assert np.array_equal(full.body_forces[3], skip.body_forces[3])
+    assert np.all(skip.body_forces[0] == 0.0) and np.any(full.body_forces[0] != 0.0)
+    e = skip.energy()
+    assert abs(e["balance_error"]) < 1e-6 * e["torque_work"] + 1e-25
+    with pytest.raises(ConfigError, match=r"DEMParams\.skip_kinematic_pairs"):
+        DEMParams(skip_kinematic_pairs="yes")
