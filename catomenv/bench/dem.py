@@ -59,12 +59,13 @@ def packing(nx: int, ny: int, nz: int, young: float = YOUNG, torque_every: int =
     return b, mt
 
 
-def mi_scene(column: int = 5, alpha_deg: float = 30.0):
+def mi_scene(column: int = 5, alpha_deg: float = 10.0):
     """Bodies and MaterialTable of a 7-body M-I-like primitive (Appendix A.1, k = 1).
 
     A kinematic column B of ``column`` strongly bonded modules at x = 0, z = 2r m
     (m = -column+3 .. 2, B_0 at the origin); the active module A weakly bonded to B_0 at
-    2r (cos alpha, 0, sin alpha), torque tau about -y, planar (y and x, z rotations
+    2r (cos alpha, 0, sin alpha) (alpha in [-30, 30] deg: it touches no other B module),
+    torque tau about -y, planar (y and x, z rotations
     blocked); a kinematic module C of the other frame at (2r, 0, 2r + h) touching A
     (frictional contact, mu = 0.3). Indices ascend up the column, A and C have index 0.
     """

@@ -8,12 +8,13 @@ from __future__ import annotations
 
 from numba import njit
 
+from ._jit import EXACT
 from .contact import contact_forces
 from .integrate import integrate
 from .layout import P_DT
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def bare_steps(
     nsteps,
     pos,

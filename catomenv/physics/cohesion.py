@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from numba import njit
 
+from ._jit import EXACT, EXACT_INLINE
 from .contact import make_bond
 from .layout import CF_MB, CF_MT, CI_FLAGS, CI_I, CI_J, CI_KIND, CI_PAIRKIND, F_BROKEN, F_LIVE
 from .state import (
@@ -35,7 +36,7 @@ _RELEASE = int(RECONNECT_RELEASE)
 NO_NEIGHBOUR = -(2**62)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def max_neighbour_index(act, n_act, CI, role, index, maxidx):
     """Highest index among all live neighbours of every ACTIVE body (Sec. 3.3), in maxidx.
 
@@ -58,7 +59,7 @@ def max_neighbour_index(act, n_act, CI, role, index, maxidx):
             maxidx[j] = index[i]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(**EXACT_INLINE)
 def rule_kind(pk, cur, act_i, act_j, rec_i, rec_j, idx_i, idx_j, max_i, max_j):
     """Bond kind a live pair should have now (Sec. 3.3), or -1 for 'keep as is' (HOLD).
 
@@ -85,7 +86,7 @@ def rule_kind(pk, cur, act_i, act_j, rec_i, rec_j, idx_i, idx_j, max_i, max_j):
     return _NO_BOND
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(**EXACT_INLINE)
 def wanted_bond(k, CI, role, index, reconnect, maxidx):
     """:func:`rule_kind` of contact row k (bond kind it should have, -1 = keep)."""
     i = CI[k, CI_I]
@@ -104,7 +105,7 @@ def wanted_bond(k, CI, role, index, reconnect, maxidx):
     )
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(**EXACT_INLINE)
 def set_bond(k, kind, CI, CF, quat):
     """Bond contact k (:func:`catomenv.physics.contact.make_bond`) unless its cohesion was
     broken by strength (cohesionBroken, latched until the interaction is erased).
@@ -115,7 +116,7 @@ def set_bond(k, kind, CI, CF, quat):
     return True
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(**EXACT_INLINE)
 def release_bond(k, CI, CF):
     """SetBreakingState without the cohesionBroken latch: adhesion off, moments off."""
     CI[k, CI_KIND] = _NO_BOND
@@ -124,7 +125,7 @@ def release_bond(k, CI, CF):
     CF[k, CF_MT] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def change_bond(k, want, CI, CF, quat):
     """Give live contact k the bond kind ``want`` != its current one (release the old
     bond first, :func:`release_bond`; a new bond is not made if cohesion was broken by
@@ -135,7 +136,7 @@ def change_bond(k, want, CI, CF, quat):
         set_bond(k, want, CI, CF, quat)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(**EXACT_INLINE)
 def apply_rule(k, CI, CF, role, index, reconnect, maxidx, quat):
     """Apply the Sec. 3.3 rule to live contact k: create, keep or break its bond."""
     want = wanted_bond(k, CI, role, index, reconnect, maxidx)
@@ -144,7 +145,7 @@ def apply_rule(k, CI, CF, role, index, reconnect, maxidx, quat):
     change_bond(k, want, CI, CF, quat)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def rule_pass(act, n_act, CI, CF, role, index, reconnect, maxidx, quat):
     """:func:`apply_rule` on every live row listed in ``act`` (after
     :func:`max_neighbour_index`), written out so that the loop touches the arrays directly

@@ -20,6 +20,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ._jit import HOT, HOT_INLINE
 from .layout import (
     CF_ADHN,
     CF_ADHS,
@@ -55,7 +56,7 @@ _NO_BOND = int(NO_BOND)
 _STRONG = int(STRONG)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(**HOT_INLINE)
 def harmonic2(a, b):
     """2ab/(a+b), 0 if either is 0 (Yade's combination of kn, ks, alphaKr)."""
     if a == 0.0 or b == 0.0:
@@ -63,7 +64,7 @@ def harmonic2(a, b):
     return 2.0 * a * b / (a + b)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(**HOT_INLINE)
 def pair_stiffness(r1, e1, nu1, mu1, r2, e2, nu2, mu2, alpha_kr, alpha_ktw):
     """Ip2_CohFrictMat_CohFrictMat_CohFrictPhys::go stiffnesses and friction.
 
@@ -79,7 +80,7 @@ def pair_stiffness(r1, e1, nu1, mu1, r2, e2, nu2, mu2, alpha_kr, alpha_ktw):
     return kn, ks, kr, ktw, min(mu1, mu2)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(**HOT_INLINE)
 def qmul(aw, ax, ay, az, bw, bx, by, bz):
     """Hamilton product a*b of quaternions (w, x, y, z)."""
     return (
@@ -90,7 +91,7 @@ def qmul(aw, ax, ay, az, bw, bx, by, bz):
     )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**HOT)
 def init_rotations(k, i, j, quat, CF):
     """ScGeom6D::initRotations: store conj(q1) * q2 so that delta = q1 * CF_Q0 * conj(q2)."""
     w, x, y, z = qmul(
@@ -109,8 +110,8 @@ def init_rotations(k, i, j, quat, CF):
     CF[k, CF_Q0 + 3] = z
 
 
-INL = {"cache": True, "inline": "always", "error_model": "numpy"}
-ARR = {"cache": True, "error_model": "numpy"}
+INL = HOT_INLINE
+ARR = HOT
 
 
 @njit(**ARR)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from numba import njit
 
+from ._jit import EXACT
 from .contact import contact_elastic_energy
 from .layout import (
     A_CON,
@@ -33,7 +34,7 @@ from .layout import (
 )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def kinetic_energy(vel, angvel, mass, inertia, dynamic, EN):
     """K = 1/2 sum_dyn (m v_{n-1/2} . v_{n+1/2} + I w_{n-1/2} . w_{n+1/2}), J."""
     k = 0.0
@@ -49,7 +50,7 @@ def kinetic_energy(vel, angvel, mass, inertia, dynamic, EN):
     return k
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def elastic_energy(CF, nc):
     """Total elastic energy of the contact springs, J (:func:`contact_elastic_energy`)."""
     e = 0.0
@@ -58,7 +59,7 @@ def elastic_energy(CF, nc):
     return e
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def elastic_parts(CF, nc):
     """(normal, shear, bending, twist) elastic energies, J."""
     en = 0.0
@@ -81,7 +82,7 @@ def elastic_parts(CF, nc):
     return en, es, eb, et
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def ledger_sum(vel, angvel, mass, inertia, dynamic, EN, CF, nc, ACC):
     """K + U + dissipations - works (J); constant in time up to the integration error."""
     return (

@@ -18,6 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ._jit import EXACT, EXACT_INLINE
 from .layout import (
     A_CON,
     A_DAMP,
@@ -43,7 +44,7 @@ from .layout import (
 )
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(**EXACT_INLINE)
 def cundall_damp(a, v, dt, d):
     """NewtonIntegrator::cundallDamp2nd on one component: a (1 - d sign(a (v + dt a / 2))).
 
@@ -54,13 +55,13 @@ def cundall_damp(a, v, dt, d):
     return a * (1.0 - d * sgn)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def inverse_sqrt(x):
     """1/sqrt(x) (a real call, keeps the rare branch out of the hot path)."""
     return 1.0 / math.sqrt(x)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(**EXACT_INLINE)
 def rotate_orientation(qw, qx, qy, qz, wx, wy, wz, dt):
     """leapfrogSphericalRotate: q <- Q(angle = |w| dt, axis = w/|w|) q, then normalise.
 
@@ -93,7 +94,7 @@ def rotate_orientation(qw, qx, qy, qz, wx, wy, wz, dt):
     return nw * inv, nx * inv, ny * inv, nz * inv
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def check_motion(b, pos, vel, angvel, radius, dt, maxdisp, IST):
     """Watchdog on body b after its update: a non-finite or runaway velocity (|v| dt >
     maxdisp r), angular velocity (|w| dt r > maxdisp r) or position. Returns b or -1 and
@@ -115,7 +116,7 @@ def check_motion(b, pos, vel, angvel, radius, dt, maxdisp, IST):
     return -1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def check_inputs(pos, vel, angvel, watch, IST):
     """Non-finite state written between steps (by a driver), before it spreads through the
     contacts: the first body with a non-finite velocity, angular velocity (if ``watch``)
@@ -134,7 +135,7 @@ def check_inputs(pos, vel, angvel, watch, IST):
     return -1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def newton_plain(vel, angvel, pos, mass, inv_mass, inv_inertia, dynamic, blocked, fc, tc,
                  fext, text, dt, d):  # fmt: skip
     """Velocities and positions of all bodies without the energy ledger (NewtonIntegrator).
@@ -172,7 +173,7 @@ def newton_plain(vel, angvel, pos, mass, inv_mass, inv_inertia, dynamic, blocked
             pos[b, c] += dt * vel[b, c]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def newton_tracked(vel, angvel, pos, mass, inertia, inv_mass, inv_inertia, dynamic, blocked,
                    fc, tc, fext, text, EN, dt, d):  # fmt: skip
     """Velocities and positions of all bodies with the trapezoidal works of the energy
@@ -260,7 +261,7 @@ def newton_tracked(vel, angvel, pos, mass, inertia, inv_mass, inv_inertia, dynam
     return w_damp, w_tq, w_ext, w_kin, w_con
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def integrate(
     pos,
     vel,

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from numba import njit
 
+from ._jit import EXACT
 from .cohesion import apply_rule, max_neighbour_index, rule_pass, set_bond
 from .contact import contact_forces, pair_geometry, sphere_geometry, start_contact
 from .energy import ledger_sum
@@ -53,7 +54,7 @@ from .state import NO_BOND
 _NO_BOND = int(NO_BOND)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def start_new_contacts(act, n_act, CI, CF, pos, radius):
     """Create the interactions of active-module rows that came into contact (un >= 0)."""
     for a in range(n_act):
@@ -69,14 +70,14 @@ def start_new_contacts(act, n_act, CI, CF, pos, radius):
             start_contact(k, nx, ny, nz, CI, CF)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def cohesion_pass(act, n_act, CI, CF, role, index, reconnect, maxidx, quat):
     """Sec. 3.3 rule on every live row with an active module (after max_neighbour_index)."""
     max_neighbour_index(act, n_act, CI, role, index, maxidx)
     rule_pass(act, n_act, CI, CF, role, index, reconnect, maxidx, quat)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def run_steps(
     nsteps,
     pos,
@@ -168,7 +169,7 @@ def run_steps(
     return nsteps, RUN_OK
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def initial_bonds(nc, CI, CF, act, n_act, pos, radius, role, index, reconnect, maxidx, quat, tol):
     """setCohesionNow on the initial state: rows with un >= -tol * min(R1, R2) become live
     interactions and are bonded by the Sec. 3.3 rule (fixed-fixed cohering pairs get the

@@ -1,0 +1,29 @@
+"""Numba compile options of the hot DEM kernels, in one place (no logic here).
+
+``FP_CONTRACT`` lets LLVM fuse a multiply and an add into one FMA instruction (LLVM's
+``contract`` fast-math flag, nothing else: no reassociation, no NaN/inf assumptions, so
+the watchdog's NaN checks and the order of every sum are unchanged). An FMA rounds once
+instead of twice, so results differ from the unfused code at rounding level (1 ulp per
+fused operation) and are more accurate; they are deterministic for a given machine code,
+but a CPU without FMA (or another LLVM) may round differently. It makes the contact law
+about 20 % faster. Set it to ``frozenset()`` for bit-identical results with the unfused
+kernels of commit 508fd29 (the on-disk cache is invalidated by the edit, see _cache.py).
+
+``_nrt=False`` compiles a kernel without Numba's reference counting. Kernels that allocate
+nothing only borrow the arrays their caller holds, but with NRT on Numba increfs every
+array argument on entry and decrefs it on each exit when branches defeat its refcount
+pruning: two atomic operations per array per call (about 250 ns per call of a kernel
+with 19 array arguments, most of the per-step cost of a 7-body scene). Only for
+kernels that never allocate (no np.empty/zeros/copy, no array slicing into new objects).
+"""
+
+from __future__ import annotations
+
+FP_CONTRACT = frozenset({"contract"})
+
+# exact IEEE arithmetic, no reference counting (non-allocating kernels)
+EXACT = {"cache": True, "error_model": "numpy", "_nrt": False}
+EXACT_INLINE = {**EXACT, "inline": "always"}
+# the contact law: FMA contraction allowed (see FP_CONTRACT)
+HOT = {**EXACT, "fastmath": set(FP_CONTRACT)}
+HOT_INLINE = {**HOT, "inline": "always"}
