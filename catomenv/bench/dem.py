@@ -8,6 +8,10 @@ dt = 0.3 PWaveTimeStep. Reported: steps/s and contact updates/s (steps * live co
 wall time) of the full kernel (detection, cohesion rule, energy ledger) and of a bare
 fixed-list kernel with the same contact law (the lower bound), the Yade ratio when Yade is
 installed, and with ``--scaling`` the cost per contact update from 1e3 to 1e5 modules.
+
+``--small`` instead times the per-step cost (ns/step) of a 7-body M-I-like primitive
+(:func:`mi_scene`, the scene of the quasi-static measurement), with and without the
+energy ledger and with and without ``DEMParams.skip_kinematic_pairs``.
 """
 
 from __future__ import annotations
@@ -149,9 +153,9 @@ def run_small(args) -> dict:
         f"M-I-like scene: {r0['n_bodies']} bodies, {r0['n_contacts']} live contacts "
         f"(kinds {r0['kinds']}), {steps} steps, single thread"
     )
-    print(f"{'variant':34s} {'steps/s':>10s} {'ns/step':>9s} {'CPU ns/step':>11s}")
+    print(f"{'variant':34s} {'live':>4s} {'steps/s':>10s} {'ns/step':>9s} {'CPU ns/step':>11s}")
     for name, r in rows:
-        print(f"{name:34s} {r['steps_per_s']:10.0f} {r['ns_per_step']:9.1f} "
+        print(f"{name:34s} {r['n_contacts']:4d} {r['steps_per_s']:10.0f} {r['ns_per_step']:9.1f} "
               f"{r['cpu_ns_per_step']:11.1f}")  # fmt: skip
     result = {"small": {name: r for name, r in rows}}
     out = Path(args.out)

@@ -8,9 +8,14 @@ Sign conventions (Yade): ``n`` points from body 1 (i) to body 2 (j); ``un = R1 +
 ``-(Fn n + Fs)`` acts on body 1 at the contact point and the opposite on body 2; the moment
 ``M`` acts as ``-M`` on body 1 and ``+M`` on body 2.
 
-Performance note: the per-contact loop (:func:`contact_forces`) reads and writes the
+Performance notes: the per-contact loop (:func:`contact_forces`) reads and writes the
 arrays itself and calls only scalar helpers. Helpers taking arrays, once inlined in a hot
-loop, made Numba emit atomic reference-count updates per call (2-3x slower).
+loop, made Numba emit atomic reference-count updates per call (2-3x slower); all kernels
+here are compiled without reference counting and with FMA contraction
+(:mod:`catomenv.physics._jit`: ``HOT``), which rounds differently from the unfused code
+at the last-ulp level. The loop is bound by scalar floating-point throughput (about 230
+flops per bonded contact); LLVM does not vectorise it (the gathers by body id and the
+possible aliasing of the arrays).
 """
 
 from __future__ import annotations

@@ -140,7 +140,7 @@ def newton_plain(vel, angvel, pos, mass, inv_mass, inv_inertia, dynamic, blocked
                  fext, text, dt, d):  # fmt: skip
     """Velocities and positions of all bodies without the energy ledger (NewtonIntegrator).
 
-    Same arithmetic as the tracked loop of :func:`integrate` (a = F/m, Cundall damping
+    Same arithmetic as :func:`newton_tracked` (a = F/m, Cundall damping
     :func:`cundall_damp`, v += dt a, x += dt v); the common case of a body with no blocked
     DOF runs without the per-component bit tests.
     """
@@ -184,7 +184,6 @@ def newton_tracked(vel, angvel, pos, mass, inertia, inv_mass, inv_inertia, dynam
     w_ext = 0.0
     w_kin = 0.0
     w_con = 0.0
-    track = True
     n = pos.shape[0]
     for b in range(n):
         blk = blocked[b]
@@ -209,14 +208,13 @@ def newton_tracked(vel, angvel, pos, mass, inertia, inv_mass, inv_inertia, dynam
                     a = cundall_damp(a0, vel[b, c], dt, d)
                     fd = m * (a - a0)
                     fcon = 0.0
-                if track:
-                    dxp = EN[b, EN_DRIFT + c] * dt
-                    bd += (EN[b, EN_FD + c] + fd) * dxp
-                    be += (EN[b, EN_FE + c] + fext[b, c]) * dxp
-                    bc += (EN[b, EN_FB + c] + fcon) * dxp
-                    EN[b, EN_FD + c] = fd
-                    EN[b, EN_FE + c] = fext[b, c]
-                    EN[b, EN_FB + c] = fcon
+                dxp = EN[b, EN_DRIFT + c] * dt
+                bd += (EN[b, EN_FD + c] + fd) * dxp
+                be += (EN[b, EN_FE + c] + fext[b, c]) * dxp
+                bc += (EN[b, EN_FB + c] + fcon) * dxp
+                EN[b, EN_FD + c] = fd
+                EN[b, EN_FE + c] = fext[b, c]
+                EN[b, EN_FB + c] = fcon
                 vel[b, c] += dt * a
             for c in range(3):
                 t = tc[b, c] + text[b, c]
@@ -229,16 +227,15 @@ def newton_tracked(vel, angvel, pos, mass, inertia, inv_mass, inv_inertia, dynam
                     a = cundall_damp(a0, angvel[b, c], dt, d)
                     td = inert * (a - a0)
                     tcon = 0.0
-                if track:
-                    dth = EN[b, EN_DRIFT + 3 + c] * dt
-                    bd += (EN[b, EN_FD + 3 + c] + td) * dth
-                    bt += (EN[b, EN_TE + c] + text[b, c]) * dth
-                    bc += (EN[b, EN_FB + 3 + c] + tcon) * dth
-                    EN[b, EN_FD + 3 + c] = td
-                    EN[b, EN_TE + c] = text[b, c]
-                    EN[b, EN_FB + 3 + c] = tcon
+                dth = EN[b, EN_DRIFT + 3 + c] * dt
+                bd += (EN[b, EN_FD + 3 + c] + td) * dth
+                bt += (EN[b, EN_TE + c] + text[b, c]) * dth
+                bc += (EN[b, EN_FB + 3 + c] + tcon) * dth
+                EN[b, EN_FD + 3 + c] = td
+                EN[b, EN_TE + c] = text[b, c]
+                EN[b, EN_FB + 3 + c] = tcon
                 angvel[b, c] += dt * a
-        elif track:
+        else:
             # work done ON the scene by a kinematic body: minus the force the scene exerts on it
             for c in range(3):
                 bk -= (EN[b, EN_FB + c] + fc[b, c]) * EN[b, EN_DRIFT + c] * dt
@@ -247,17 +244,16 @@ def newton_tracked(vel, angvel, pos, mass, inertia, inv_mass, inv_inertia, dynam
                 EN[b, EN_FB + 3 + c] = tc[b, c]
         for c in range(3):
             pos[b, c] += dt * vel[b, c]
-        if track:
-            for c in range(3):
-                EN[b, EN_VPREV + c] = EN[b, EN_DRIFT + c]
-                EN[b, EN_VPREV + 3 + c] = EN[b, EN_DRIFT + 3 + c]
-                EN[b, EN_DRIFT + c] = vel[b, c]
-                EN[b, EN_DRIFT + 3 + c] = angvel[b, c]
-            w_damp += bd
-            w_tq += bt
-            w_ext += be
-            w_kin += bk
-            w_con += bc
+        for c in range(3):
+            EN[b, EN_VPREV + c] = EN[b, EN_DRIFT + c]
+            EN[b, EN_VPREV + 3 + c] = EN[b, EN_DRIFT + 3 + c]
+            EN[b, EN_DRIFT + c] = vel[b, c]
+            EN[b, EN_DRIFT + 3 + c] = angvel[b, c]
+        w_damp += bd
+        w_tq += bt
+        w_ext += be
+        w_kin += bk
+        w_con += bc
     return w_damp, w_tq, w_ext, w_kin, w_con
 
 
@@ -286,8 +282,10 @@ def integrate(
 ):
     """One NewtonIntegrator step for all bodies (see the module docstring).
 
-    Also flags a Verlet rebuild (IST[S_REBUILD]) when a body moved more than skin/2 since
-    the last build, and runs the watchdog. Returns the first unstable body or -1.
+    Velocities and positions come from :func:`newton_tracked` (energy ledger on) or
+    :func:`newton_plain` (off); then orientations, the Verlet check and the watchdog. Flags
+    a Verlet rebuild (IST[S_REBUILD]) when a body moved more than skin/2 since the last
+    build. Returns the first unstable body or -1.
     """
     dt = prm[P_DT]
     d = prm[P_DAMP]
