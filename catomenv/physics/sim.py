@@ -446,12 +446,16 @@ class Simulation:
         """Yade's unbalancedForce: mean |F_contact + F_ext| over dynamic bodies divided by the
         mean |Fn n + Fs| over live contacts (0 if there are no forces at all)."""
         b = self.bodies
-        res = np.linalg.norm((self._fc + b.force)[b.dynamic], axis=1)
+        dyn = b.dynamic
+        res = np.linalg.norm(self._fc[dyn] + b.force[dyn], axis=1)
         num = float(res.mean()) if res.size else 0.0
-        c = self.contacts()
-        if c["i"].size == 0:
+        k = self._live()
+        if k.size == 0:
             return 0.0 if num == 0.0 else float("inf")
-        f = np.linalg.norm(c["fn"][:, None] * c["normal"] + c["fs"], axis=1)
+        rows = self._CF[k]  # one gather instead of building contacts() (3x faster)
+        f = np.linalg.norm(
+            rows[:, CF_FN, None] * rows[:, CF_NP : CF_NP + 3] + rows[:, CF_FS : CF_FS + 3], axis=1
+        )
         den = float(f.mean())
         if den == 0.0:
             return 0.0 if num == 0.0 else float("inf")
