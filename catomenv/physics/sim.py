@@ -465,17 +465,17 @@ class Simulation:
         """Live interactions: i, j (ids), kind (NO_BOND/WEAK/STRONG), fn (N, > 0 compression),
         fs (k,3) N, overlap (m), normal (k,3), moment_bending (k,3) N m, moment_twist (k,) N m."""
         k = self._live()
-        CI, CF = self._CI, self._CF
+        CI, CF = self._CI[k], self._CF[k]  # one gather of the live rows, then columns
         return {
-            "i": CI[k, CI_I].copy(),
-            "j": CI[k, CI_J].copy(),
-            "kind": CI[k, CI_KIND].astype(np.int8),
-            "fn": CF[k, CF_FN].copy(),
-            "fs": CF[k, CF_FS : CF_FS + 3].copy(),
-            "overlap": CF[k, CF_UN].copy(),
-            "normal": CF[k, CF_NP : CF_NP + 3].copy(),
-            "moment_bending": CF[k, CF_MB : CF_MB + 3].copy(),
-            "moment_twist": CF[k, CF_MT].copy(),
+            "i": CI[:, CI_I].copy(),
+            "j": CI[:, CI_J].copy(),
+            "kind": CI[:, CI_KIND].astype(np.int8),
+            "fn": CF[:, CF_FN].copy(),
+            "fs": CF[:, CF_FS : CF_FS + 3].copy(),
+            "overlap": CF[:, CF_UN].copy(),
+            "normal": CF[:, CF_NP : CF_NP + 3].copy(),
+            "moment_bending": CF[:, CF_MB : CF_MB + 3].copy(),
+            "moment_twist": CF[:, CF_MT].copy(),
         }
 
     def weak_partners(self, i: int) -> np.ndarray:
