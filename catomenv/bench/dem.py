@@ -116,17 +116,30 @@ def mi_scene(column: int = 5, alpha_deg: float = 10.0):
     return b, mt
 
 
-def time_small(steps, repeat, **params):
-    """CPU and wall ns per step of Simulation.step(steps) on :func:`mi_scene`."""
+def time_small(steps, repeat, chunk=0, **params):
+    """CPU and wall ns per step of Simulation.step(steps) on :func:`mi_scene`.
+
+    ``chunk`` > 0: the quasi-static driver's pattern instead, ``step(chunk)`` followed by
+    ``unbalanced_force()`` and ``contacts()`` (an equilibrium check) until ``steps``.
+    """
     from ..physics import DEMParams, Simulation
 
     b, mt = mi_scene()
     sim = Simulation(b, mt, DEMParams(**params))
     sim.step(100)  # compile / load the cache
-    wall, cpu = _best_time(lambda: sim.step(steps), repeat)
+
+    def driver():
+        for _ in range(steps // chunk):
+            sim.step(chunk)
+            sim.unbalanced_force()
+            sim.contacts()
+
+    wall, cpu = _best_time(driver if chunk else (lambda: sim.step(steps)), repeat)
+    steps = steps // chunk * chunk if chunk else steps
     c = sim.contacts()
     return {
         "params": params,
+        "chunk": int(chunk),
         "n_bodies": int(b.n),
         "n_contacts": int(sim.n_contacts),
         "kinds": [int(k) for k in c["kind"]],
@@ -147,15 +160,16 @@ def run_small(args) -> dict:
     variants.append(
         ("ledger off, skip kinematic pairs", {"track_energy": False, "skip_kinematic_pairs": True})
     )
+    variants.append(("driver: step(100) + checks, ledger on", {"chunk": 100}))
     rows = [(name, time_small(steps, repeat, **kw)) for name, kw in variants]
     r0 = rows[0][1]
     print(
         f"M-I-like scene: {r0['n_bodies']} bodies, {r0['n_contacts']} live contacts "
         f"(kinds {r0['kinds']}), {steps} steps, single thread"
     )
-    print(f"{'variant':34s} {'live':>4s} {'steps/s':>10s} {'ns/step':>9s} {'CPU ns/step':>11s}")
+    print(f"{'variant':38s} {'live':>4s} {'steps/s':>10s} {'ns/step':>9s} {'CPU ns/step':>11s}")
     for name, r in rows:
-        print(f"{name:34s} {r['n_contacts']:4d} {r['steps_per_s']:10.0f} {r['ns_per_step']:9.1f} "
+        print(f"{name:38s} {r['n_contacts']:4d} {r['steps_per_s']:10.0f} {r['ns_per_step']:9.1f} "
               f"{r['cpu_ns_per_step']:11.1f}")  # fmt: skip
     result = {"small": {name: r for name, r in rows}}
     out = Path(args.out)
