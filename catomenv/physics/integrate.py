@@ -18,6 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ._jit import EXACT, EXACT_INLINE
 from .layout import (
     A_CON,
     A_DAMP,
@@ -43,7 +44,7 @@ from .layout import (
 )
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(**EXACT_INLINE)
 def cundall_damp(a, v, dt, d):
     """NewtonIntegrator::cundallDamp2nd on one component: a (1 - d sign(a (v + dt a / 2))).
 
@@ -54,13 +55,13 @@ def cundall_damp(a, v, dt, d):
     return a * (1.0 - d * sgn)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def inverse_sqrt(x):
     """1/sqrt(x) (a real call, keeps the rare branch out of the hot path)."""
     return 1.0 / math.sqrt(x)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(**EXACT_INLINE)
 def rotate_orientation(qw, qx, qy, qz, wx, wy, wz, dt):
     """leapfrogSphericalRotate: q <- Q(angle = |w| dt, axis = w/|w|) q, then normalise.
 
@@ -93,7 +94,7 @@ def rotate_orientation(qw, qx, qy, qz, wx, wy, wz, dt):
     return nw * inv, nx * inv, ny * inv, nz * inv
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def check_motion(b, pos, vel, angvel, radius, dt, maxdisp, IST):
     """Watchdog on body b after its update: a non-finite or runaway velocity (|v| dt >
     maxdisp r), angular velocity (|w| dt r > maxdisp r) or position. Returns b or -1 and
@@ -115,7 +116,7 @@ def check_motion(b, pos, vel, angvel, radius, dt, maxdisp, IST):
     return -1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
 def check_inputs(pos, vel, angvel, watch, IST):
     """Non-finite state written between steps (by a driver), before it spreads through the
     contacts: the first body with a non-finite velocity, angular velocity (if ``watch``)
@@ -134,7 +135,129 @@ def check_inputs(pos, vel, angvel, watch, IST):
     return -1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**EXACT)
+def newton_plain(vel, angvel, pos, mass, inv_mass, inv_inertia, dynamic, blocked, fc, tc,
+                 fext, text, dt, d):  # fmt: skip
+    """Velocities and positions of all bodies without the energy ledger (NewtonIntegrator).
+
+    Same arithmetic as :func:`newton_tracked` (a = F/m, Cundall damping
+    :func:`cundall_damp`, v += dt a, x += dt v); the common case of a body with no blocked
+    DOF runs without the per-component bit tests.
+    """
+    for b in range(pos.shape[0]):
+        if dynamic[b]:
+            blk = blocked[b]
+            im = inv_mass[b]
+            ii = inv_inertia[b]
+            if blk == 0:
+                for c in range(3):
+                    a = cundall_damp((fc[b, c] + fext[b, c]) * im, vel[b, c], dt, d)
+                    vel[b, c] += dt * a
+                for c in range(3):
+                    a = cundall_damp((tc[b, c] + text[b, c]) * ii, angvel[b, c], dt, d)
+                    angvel[b, c] += dt * a
+            else:
+                for c in range(3):
+                    if blk & (1 << c) == 0:
+                        a = cundall_damp((fc[b, c] + fext[b, c]) * im, vel[b, c], dt, d)
+                        vel[b, c] += dt * a
+                    else:
+                        vel[b, c] += 0.0  # a = 0 on a blocked DOF (v + 0.0, as tracked)
+                for c in range(3):
+                    if blk & (8 << c) == 0:
+                        a = cundall_damp((tc[b, c] + text[b, c]) * ii, angvel[b, c], dt, d)
+                        angvel[b, c] += dt * a
+                    else:
+                        angvel[b, c] += 0.0
+        for c in range(3):
+            pos[b, c] += dt * vel[b, c]
+
+
+@njit(**EXACT)
+def newton_tracked(vel, angvel, pos, mass, inertia, inv_mass, inv_inertia, dynamic, blocked,
+                   fc, tc, fext, text, EN, dt, d):  # fmt: skip
+    """Velocities and positions of all bodies with the trapezoidal works of the energy
+    ledger (module docstring). Returns (damping, torque, external, kinematic, constraint)
+    work sums, J x 2 (the caller halves them)."""
+    w_damp = 0.0
+    w_tq = 0.0
+    w_ext = 0.0
+    w_kin = 0.0
+    w_con = 0.0
+    n = pos.shape[0]
+    for b in range(n):
+        blk = blocked[b]
+        bd = 0.0  # per-body sums keep the loop-carried accumulator chains short
+        bt = 0.0
+        be = 0.0
+        bk = 0.0
+        bc = 0.0
+        if dynamic[b]:
+            m = mass[b]
+            inert = inertia[b]
+            im = inv_mass[b]
+            ii = inv_inertia[b]
+            for c in range(3):
+                f = fc[b, c] + fext[b, c]
+                if blk & (1 << c):
+                    a = 0.0
+                    fd = 0.0
+                    fcon = -f
+                else:
+                    a0 = f * im
+                    a = cundall_damp(a0, vel[b, c], dt, d)
+                    fd = m * (a - a0)
+                    fcon = 0.0
+                dxp = EN[b, EN_DRIFT + c] * dt
+                bd += (EN[b, EN_FD + c] + fd) * dxp
+                be += (EN[b, EN_FE + c] + fext[b, c]) * dxp
+                bc += (EN[b, EN_FB + c] + fcon) * dxp
+                EN[b, EN_FD + c] = fd
+                EN[b, EN_FE + c] = fext[b, c]
+                EN[b, EN_FB + c] = fcon
+                vel[b, c] += dt * a
+            for c in range(3):
+                t = tc[b, c] + text[b, c]
+                if blk & (8 << c):
+                    a = 0.0
+                    td = 0.0
+                    tcon = -t
+                else:
+                    a0 = t * ii
+                    a = cundall_damp(a0, angvel[b, c], dt, d)
+                    td = inert * (a - a0)
+                    tcon = 0.0
+                dth = EN[b, EN_DRIFT + 3 + c] * dt
+                bd += (EN[b, EN_FD + 3 + c] + td) * dth
+                bt += (EN[b, EN_TE + c] + text[b, c]) * dth
+                bc += (EN[b, EN_FB + 3 + c] + tcon) * dth
+                EN[b, EN_FD + 3 + c] = td
+                EN[b, EN_TE + c] = text[b, c]
+                EN[b, EN_FB + 3 + c] = tcon
+                angvel[b, c] += dt * a
+        else:
+            # work done ON the scene by a kinematic body: minus the force the scene exerts on it
+            for c in range(3):
+                bk -= (EN[b, EN_FB + c] + fc[b, c]) * EN[b, EN_DRIFT + c] * dt
+                bk -= (EN[b, EN_FB + 3 + c] + tc[b, c]) * EN[b, EN_DRIFT + 3 + c] * dt
+                EN[b, EN_FB + c] = fc[b, c]
+                EN[b, EN_FB + 3 + c] = tc[b, c]
+        for c in range(3):
+            pos[b, c] += dt * vel[b, c]
+        for c in range(3):
+            EN[b, EN_VPREV + c] = EN[b, EN_DRIFT + c]
+            EN[b, EN_VPREV + 3 + c] = EN[b, EN_DRIFT + 3 + c]
+            EN[b, EN_DRIFT + c] = vel[b, c]
+            EN[b, EN_DRIFT + 3 + c] = angvel[b, c]
+        w_damp += bd
+        w_tq += bt
+        w_ext += be
+        w_kin += bk
+        w_con += bc
+    return w_damp, w_tq, w_ext, w_kin, w_con
+
+
+@njit(**EXACT)
 def integrate(
     pos,
     vel,
@@ -159,8 +282,10 @@ def integrate(
 ):
     """One NewtonIntegrator step for all bodies (see the module docstring).
 
-    Also flags a Verlet rebuild (IST[S_REBUILD]) when a body moved more than skin/2 since
-    the last build, and runs the watchdog. Returns the first unstable body or -1.
+    Velocities and positions come from :func:`newton_tracked` (energy ledger on) or
+    :func:`newton_plain` (off); then orientations, the Verlet check and the watchdog. Flags
+    a Verlet rebuild (IST[S_REBUILD]) when a body moved more than skin/2 since the last
+    build. Returns the first unstable body or -1.
     """
     dt = prm[P_DT]
     d = prm[P_DAMP]
@@ -177,78 +302,16 @@ def integrate(
     bad = -1
     n = pos.shape[0]
     # 1. velocities (and the trapezoidal works), positions
-    for b in range(n):
-        blk = blocked[b]
-        bd = 0.0  # per-body sums keep the loop-carried accumulator chains short
-        bt = 0.0
-        be = 0.0
-        bk = 0.0
-        bc = 0.0
-        if dynamic[b]:
-            m = mass[b]
-            inert = inertia[b]
-            im = inv_mass[b]
-            ii = inv_inertia[b]
-            for c in range(3):
-                f = fc[b, c] + fext[b, c]
-                if blk & (1 << c):
-                    a = 0.0
-                    fd = 0.0
-                    fcon = -f
-                else:
-                    a0 = f * im
-                    a = cundall_damp(a0, vel[b, c], dt, d)
-                    fd = m * (a - a0)
-                    fcon = 0.0
-                if track:
-                    dxp = EN[b, EN_DRIFT + c] * dt
-                    bd += (EN[b, EN_FD + c] + fd) * dxp
-                    be += (EN[b, EN_FE + c] + fext[b, c]) * dxp
-                    bc += (EN[b, EN_FB + c] + fcon) * dxp
-                    EN[b, EN_FD + c] = fd
-                    EN[b, EN_FE + c] = fext[b, c]
-                    EN[b, EN_FB + c] = fcon
-                vel[b, c] += dt * a
-            for c in range(3):
-                t = tc[b, c] + text[b, c]
-                if blk & (8 << c):
-                    a = 0.0
-                    td = 0.0
-                    tcon = -t
-                else:
-                    a0 = t * ii
-                    a = cundall_damp(a0, angvel[b, c], dt, d)
-                    td = inert * (a - a0)
-                    tcon = 0.0
-                if track:
-                    dth = EN[b, EN_DRIFT + 3 + c] * dt
-                    bd += (EN[b, EN_FD + 3 + c] + td) * dth
-                    bt += (EN[b, EN_TE + c] + text[b, c]) * dth
-                    bc += (EN[b, EN_FB + 3 + c] + tcon) * dth
-                    EN[b, EN_FD + 3 + c] = td
-                    EN[b, EN_TE + c] = text[b, c]
-                    EN[b, EN_FB + 3 + c] = tcon
-                angvel[b, c] += dt * a
-        elif track:
-            # work done ON the scene by a kinematic body: minus the force the scene exerts on it
-            for c in range(3):
-                bk -= (EN[b, EN_FB + c] + fc[b, c]) * EN[b, EN_DRIFT + c] * dt
-                bk -= (EN[b, EN_FB + 3 + c] + tc[b, c]) * EN[b, EN_DRIFT + 3 + c] * dt
-                EN[b, EN_FB + c] = fc[b, c]
-                EN[b, EN_FB + 3 + c] = tc[b, c]
-        for c in range(3):
-            pos[b, c] += dt * vel[b, c]
-        if track:
-            for c in range(3):
-                EN[b, EN_VPREV + c] = EN[b, EN_DRIFT + c]
-                EN[b, EN_VPREV + 3 + c] = EN[b, EN_DRIFT + 3 + c]
-                EN[b, EN_DRIFT + c] = vel[b, c]
-                EN[b, EN_DRIFT + 3 + c] = angvel[b, c]
-            w_damp += bd
-            w_tq += bt
-            w_ext += be
-            w_kin += bk
-            w_con += bc
+    if track:
+        w_damp, w_tq, w_ext, w_kin, w_con = newton_tracked(
+            vel, angvel, pos, mass, inertia, inv_mass, inv_inertia, dynamic, blocked, fc, tc,
+            fext, text, EN, dt, d,
+        )  # fmt: skip
+    else:
+        newton_plain(
+            vel, angvel, pos, mass, inv_mass, inv_inertia, dynamic, blocked, fc, tc, fext,
+            text, dt, d,
+        )  # fmt: skip
     # 2. orientations, Verlet displacement check, watchdog (a short loop body, so that the
     #    latency chains of consecutive bodies overlap)
     rebuild = False

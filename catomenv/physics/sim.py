@@ -269,6 +269,8 @@ class Simulation:
             float(self.params.alpha_kr),
             float(self.params.alpha_ktw),
             cap,
+            b.dynamic,
+            bool(self.params.skip_kinematic_pairs),
         )
         if CI.shape[0] > cap:
             self.n_capacity_growths += 1  # more candidate pairs than the capacity: grown
@@ -444,12 +446,16 @@ class Simulation:
         """Yade's unbalancedForce: mean |F_contact + F_ext| over dynamic bodies divided by the
         mean |Fn n + Fs| over live contacts (0 if there are no forces at all)."""
         b = self.bodies
-        res = np.linalg.norm((self._fc + b.force)[b.dynamic], axis=1)
+        dyn = b.dynamic
+        res = np.linalg.norm(self._fc[dyn] + b.force[dyn], axis=1)
         num = float(res.mean()) if res.size else 0.0
-        c = self.contacts()
-        if c["i"].size == 0:
+        k = self._live()
+        if k.size == 0:
             return 0.0 if num == 0.0 else float("inf")
-        f = np.linalg.norm(c["fn"][:, None] * c["normal"] + c["fs"], axis=1)
+        rows = self._CF[k]  # one gather instead of building contacts() (3x faster)
+        f = np.linalg.norm(
+            rows[:, CF_FN, None] * rows[:, CF_NP : CF_NP + 3] + rows[:, CF_FS : CF_FS + 3], axis=1
+        )
         den = float(f.mean())
         if den == 0.0:
             return 0.0 if num == 0.0 else float("inf")
@@ -459,17 +465,17 @@ class Simulation:
         """Live interactions: i, j (ids), kind (NO_BOND/WEAK/STRONG), fn (N, > 0 compression),
         fs (k,3) N, overlap (m), normal (k,3), moment_bending (k,3) N m, moment_twist (k,) N m."""
         k = self._live()
-        CI, CF = self._CI, self._CF
+        CI, CF = self._CI[k], self._CF[k]  # one gather of the live rows, then columns
         return {
-            "i": CI[k, CI_I].copy(),
-            "j": CI[k, CI_J].copy(),
-            "kind": CI[k, CI_KIND].astype(np.int8),
-            "fn": CF[k, CF_FN].copy(),
-            "fs": CF[k, CF_FS : CF_FS + 3].copy(),
-            "overlap": CF[k, CF_UN].copy(),
-            "normal": CF[k, CF_NP : CF_NP + 3].copy(),
-            "moment_bending": CF[k, CF_MB : CF_MB + 3].copy(),
-            "moment_twist": CF[k, CF_MT].copy(),
+            "i": CI[:, CI_I].copy(),
+            "j": CI[:, CI_J].copy(),
+            "kind": CI[:, CI_KIND].astype(np.int8),
+            "fn": CF[:, CF_FN].copy(),
+            "fs": CF[:, CF_FS : CF_FS + 3].copy(),
+            "overlap": CF[:, CF_UN].copy(),
+            "normal": CF[:, CF_NP : CF_NP + 3].copy(),
+            "moment_bending": CF[:, CF_MB : CF_MB + 3].copy(),
+            "moment_twist": CF[:, CF_MT].copy(),
         }
 
     def weak_partners(self, i: int) -> np.ndarray:
