@@ -131,7 +131,10 @@ COMMON_DOC = """
 
     ## Arguments
 
-    * ``fidelity``: "analytic" (rigid formulas, default), "elastic" (DEM, when present).
+    * ``fidelity``: "analytic" (rigid formulas, default), "elastic" (the DEM,
+      :mod:`catomenv.fidelity.elastic`: its module docstring lists what each observation
+      and control means there; the structure starts relaxed under the fixed schedule, so
+      its first observation has the preloaded contact forces).
     * ``task``: "push" (default) or "lift"; ``payload`` (N, default
       ``0.5 * n_active * tau / r``).
     * ``dH``: wall increment per step (m, default 2r/32, allowed (0, r]).

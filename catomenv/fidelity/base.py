@@ -79,7 +79,11 @@ class ActuatorBackend(ABC):
         """Return to the initial configuration at ``elongation`` (m, default 0).
 
         Every module is attached as the paper's index rule would have it at that
-        elongation; controls are zero torque and the index rule.
+        elongation; the reconnection control is the index rule. The torque control is
+        zero for the analytic fidelity; the DEM fidelities keep the fixed schedule
+        (``+tau``) under which their structure was relaxed (a DEM structure at rest under
+        zero torque is not the loaded state the paper measures). The envs set both
+        controls before every step.
         """
 
     @abstractmethod
