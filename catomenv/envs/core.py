@@ -140,7 +140,8 @@ COMMON_DOC = """
     * ``dH``: wall increment per step (m, default 2r/32, allowed (0, r]).
     * ``w_energy``: energy-cost weight (>= 0, default 0).
     * ``time_mode``, ``control_interval`` (DEM steps per env step, default 1000),
-      ``wall_velocity`` (m/s, default 1e-3).
+      ``wall_velocity`` (m/s, default 1e-4; at 1e-3 the Cundall-damped DEM modules of the
+      primitive and the pump cannot keep up with the wall and lose contact).
     * ``max_steps`` (default 2 * ceil(stroke / dH) + stall_limit), ``stall_limit`` K
       (default 8), ``random_start`` (start at a random multiple of dH within the first
       cycle, drawn from the env's ``np_random``; default False).
@@ -214,7 +215,7 @@ def parse_env_kwargs(scene: str, kwargs: dict) -> tuple[dict, dict]:
         "control_interval", env.get("control_interval", 1000), 1, 10**9
     )
     o["wall_velocity"] = check_real(
-        "wall_velocity", env.get("wall_velocity", 1e-3), 0.0, 10.0, lo_open=True, unit="m/s"
+        "wall_velocity", env.get("wall_velocity", 1e-4), 0.0, 10.0, lo_open=True, unit="m/s"
     )
     o["w_energy"] = check_real("w_energy", env.get("w_energy", 0.0), 0.0, 1e3)
     o["stall_limit"] = check_int("stall_limit", env.get("stall_limit", 8), 1, 10**6)
