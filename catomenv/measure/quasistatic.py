@@ -38,7 +38,13 @@ of the other frame (mN forces; a real weak bond of a few uN would break, Sec. 2.
 
 The measured force is the vertical force that the *dynamic* bodies exert on the upper
 wall's kinematic bodies (contacts between two kinematic bodies, e.g. a pump's measuring
-device overlapping the kinematic walls, act on nothing and are left out).
+device overlapping the kinematic walls, act on nothing and are left out: not computed at
+all with ``DEMParams.skip_kinematic_pairs``, the scenes' choice, else filtered).
+
+``Approach.creep_profile = "smooth"`` runs the final approach with Yade's sin^2 velocity
+profile instead of a constant speed (:meth:`QuasiStaticDriver.creep_move`); without the
+speed jumps at its ends the contacts do not ring, and on M-I at mu = 0.2 the same creep is
+about 50x more accurate (0.0071 % instead of 0.36 % with 1000 instead of 3000 steps).
 """
 
 from __future__ import annotations
@@ -51,6 +57,10 @@ import numpy as np
 from ..errors import ConfigError
 from ..physics import RECONNECT_RELEASE, WEAK, DEMParams, Simulation
 from ..scenes.scene import Scene
+from ..validation import check_choice, check_int
+
+#: final-approach velocity profiles of :class:`Approach` (see :meth:`QuasiStaticDriver.creep_move`)
+CREEP_PROFILES = ("linear", "smooth")
 
 
 @dataclass(frozen=True)
@@ -66,6 +76,12 @@ class Approach:
     max_relax_steps: int = 200000  # relaxation budget per phase
     average_steps: int = 100  # C-D: steps over which the force is averaged
     average_samples: int = 10  # force samples in the average
+    creep_profile: str = "linear"  # final approach: "linear" (constant speed) or "smooth"
+    creep_chunk: int = 50  # steps per piecewise-constant velocity of the smooth profile
+
+    def __post_init__(self):
+        check_choice("Approach.creep_profile", self.creep_profile, CREEP_PROFILES)
+        check_int("Approach.creep_chunk", self.creep_chunk, 1, 10**6)
 
     @classmethod
     def from_program(cls, p) -> Approach:
@@ -122,7 +138,10 @@ class QuasiStaticDriver:
     The scene's torques are applied (``tau * torque_axis``); ``dH`` (m) is the current
     displacement of the upper wall from the start. Both drivers, :func:`run_program` and the
     elastic fidelity (:class:`catomenv.fidelity.elastic.ElasticBackend`), use
-    :meth:`increment`.
+    :meth:`increment`. ``skip_kinematic_pairs`` (``DEMParams.skip_kinematic_pairs``; None:
+    the scene's choice, ``scene.meta["skip_kinematic_pairs"]``, False if absent) drops the
+    pairs of two kinematic bodies: same motion and wall force, cheaper steps, and the
+    pump's device-wall overlaps need no filtering in :meth:`wall_force`/:meth:`unbalanced`.
     """
 
     def __init__(
@@ -133,13 +152,21 @@ class QuasiStaticDriver:
         dt_safety: float = 0.5,
         approach: Approach | None = None,
         track_energy: bool = False,
+        skip_kinematic_pairs: bool | None = None,
     ):
         self.scene = scene
         scene.apply_torques()
+        if skip_kinematic_pairs is None:
+            skip_kinematic_pairs = bool(scene.meta.get("skip_kinematic_pairs", False))
         self.sim = Simulation(
             scene.bodies,
             scene.materials,
-            DEMParams(dt_safety=dt_safety, damping=damping, track_energy=track_energy),
+            DEMParams(
+                dt_safety=dt_safety,
+                damping=damping,
+                track_energy=track_energy,
+                skip_kinematic_pairs=bool(skip_kinematic_pairs),
+            ),
         )
         self.approach = approach or Approach()
         self.dH = 0.0
@@ -151,12 +178,16 @@ class QuasiStaticDriver:
         ks = float(np.median(b.ks_ratio * b.young * b.radius))
         self.s0 = scene.tau / (ks * scene.r) if ks > 0 else 0.0
         self.creep_factor = creep_factor(scene)
-        # a kinematic upper body overlapping other kinematic bodies (pump device)?
-        self._filter = bool(scene.meta.get("device_id") is not None)
+        # a kinematic upper body overlapping other kinematic bodies (pump device)? Without
+        # DEMParams.skip_kinematic_pairs their contacts must be filtered out by hand.
+        self._filter = bool(scene.meta.get("device_id") is not None) and not bool(
+            skip_kinematic_pairs
+        )
         self._act_of = np.full(b.n, -1, dtype=np.int64)
         self._act_of[scene.active_ids] = np.arange(scene.n_active)
         self.released = np.zeros(scene.n_active, dtype=bool)
         self.align_margin = math.radians(0.25)
+        self._wall_checked = False
 
     def reset_controls(self) -> None:
         """Torques back to ``tau * torque_axis`` on the modules that have not deactivated."""
@@ -264,7 +295,15 @@ class QuasiStaticDriver:
         return num / den
 
     def _set_wall_velocity(self, vz: float) -> None:
-        self.sim.set_velocity(self._wall, (0.0, 0.0, vz))
+        # direct write: the wall's ids are validated kinematic once, by the first call
+        if not self._wall_checked:
+            self.sim.set_velocity(self._wall, (0.0, 0.0, vz))
+            self._wall_checked = True
+            return
+        v = self.sim.bodies.vel
+        v[self._wall, 0] = 0.0
+        v[self._wall, 1] = 0.0
+        v[self._wall, 2] = vz
 
     def move(self, dz: float, n_steps: int | None = None) -> int:
         """Move the wall by dz (m) at ``approach.speed`` (or in exactly n_steps), then stop."""
@@ -284,6 +323,40 @@ class QuasiStaticDriver:
         self.steps += n
         return n
 
+    def creep_move(self, dz: float, n_steps: int) -> int:
+        """Final approach: move the wall by dz (m) in exactly n_steps steps, then stop.
+
+        ``approach.creep_profile = "linear"``: constant speed (:meth:`move`). ``"smooth"``:
+        v(t) proportional to sin^2(pi t / T), T = n_steps dt, piecewise constant over chunks
+        of ``approach.creep_chunk`` steps and normalised so that the chunks add up to dz
+        exactly; the wall starts and stops with (almost) zero velocity, which excites far
+        less ringing than a speed jump, so the sliding contacts end at the Coulomb limit
+        (Yade's move profile, docs/yade-reference.md). Returns the steps taken.
+        """
+        a = self.approach
+        if a.creep_profile == "linear" or dz == 0.0:
+            return self.move(dz, n_steps=n_steps)
+        return self._smooth_move(dz, n_steps)
+
+    def _smooth_move(self, dz: float, n_steps: int) -> int:
+        """Move the wall by dz (m) in n_steps steps with v ~ sin^2(pi t / T) (see creep_move)."""
+        a = self.approach
+        n = max(1, int(n_steps))
+        ch = a.creep_chunk
+        sizes = np.full((n + ch - 1) // ch, ch, dtype=np.int64)
+        sizes[-1] = n - ch * (sizes.size - 1)
+        mid = np.cumsum(sizes) - 0.5 * sizes
+        w = np.sin(math.pi * mid / n) ** 2
+        vel = dz * w / (float(np.dot(w, sizes)) * self.sim.dt)
+        for vk, k in zip(vel.tolist(), sizes.tolist()):
+            self._set_wall_velocity(vk)
+            self.sim.step(k)
+            self.check_deactivation()
+        self._set_wall_velocity(0.0)
+        self.dH += dz
+        self.steps += n
+        return n
+
     def relax(self, tol: float, rtol: float) -> tuple[int, bool, float]:
         """Step until unbalanced < tol and |dF| <= rtol |F| (checked every check_every steps).
 
@@ -293,16 +366,23 @@ class QuasiStaticDriver:
         n = 0
         f_prev = None
         ub = math.inf
+        fresh = False  # is ub the ratio of the current state?
         while n < a.max_relax_steps:
             self.sim.step(a.check_every)
             n += a.check_every
             self.check_deactivation()
             f = self.wall_force()
-            ub = self.unbalanced()
-            if ub < tol and f_prev is not None and abs(f - f_prev) <= rtol * max(abs(f), 1e-300):
-                self.steps += n
-                return n, True, ub
+            fresh = False
+            # the (cheap) force criterion first; the ratio only when it holds
+            if f_prev is not None and abs(f - f_prev) <= rtol * max(abs(f), 1e-300):
+                ub = self.unbalanced()
+                fresh = True
+                if ub < tol:
+                    self.steps += n
+                    return n, True, ub
             f_prev = f
+        if not fresh and n > 0:
+            ub = self.unbalanced()
         self.steps += n
         return n, False, ub
 
@@ -330,7 +410,7 @@ class QuasiStaticDriver:
         n0 = self.steps
         self.move(dz - s * creep if abs(dz) > creep else 0.0)
         self.relax(10.0 * a.unbalanced_tol, 10.0 * a.force_rtol)
-        self.move(s * creep, n_steps=self.creep_steps)
+        self.creep_move(s * creep, self.creep_steps)
         _, ok, ub = self.relax(a.unbalanced_tol, a.force_rtol)
         f = self.average()
         return Point(self.dH, f, self.steps - n0, ok, ub)
@@ -359,8 +439,11 @@ def creep_factor(scene: Scene) -> float:
     return max(1.0, ((nz + 2) / 10.0) ** 2 * 2.0 / nx) * max(1.0, mu / 0.2)
 
 
-def driver_from_config(cfg, scene: Scene | None = None) -> QuasiStaticDriver:
-    """A :class:`QuasiStaticDriver` for a validated :class:`catomenv.config.Config`."""
+def driver_from_config(
+    cfg, scene: Scene | None = None, approach: Approach | None = None
+) -> QuasiStaticDriver:
+    """A :class:`QuasiStaticDriver` for a validated :class:`catomenv.config.Config`
+    (``approach`` replaces the one made from ``cfg.program``)."""
     from ..scenes import build_scene
 
     scene = scene or build_scene(cfg)
@@ -368,20 +451,23 @@ def driver_from_config(cfg, scene: Scene | None = None) -> QuasiStaticDriver:
         scene,
         damping=cfg.dem.damping,
         dt_safety=cfg.dem.dt_safety,
-        approach=Approach.from_program(cfg.program),
+        approach=approach or Approach.from_program(cfg.program),
     )
 
 
-def run_program(cfg, progress: bool = False, scene: Scene | None = None) -> ForceCurve:
+def run_program(
+    cfg, progress: bool = False, scene: Scene | None = None, approach: Approach | None = None
+) -> ForceCurve:
     """Run the config's loading program (Sec. 4.1, Fig. 7) and return the force curve.
 
     ``program.kind = lifting``: A-B-C-D at each of ``n_points`` wall positions from
     ``dH_start_r`` to ``dH_end_r`` (units of r). ``lifting_yield`` adds D-E-F-G after each
     lifting point (yield force at ``dH - back_r r``). The first point is measured after a
-    creep upwards, so friction is mobilised even at dH = 0.
+    creep upwards, so friction is mobilised even at dH = 0. ``approach`` (optional)
+    replaces the numerical settings made from ``cfg.program``.
     """
     p = cfg.program
-    drv = driver_from_config(cfg, scene)
+    drv = driver_from_config(cfg, scene, approach)
     r = cfg.scene.r
     targets = np.linspace(p.dH_start_r * r, p.dH_end_r * r, p.n_points)
     curve = ForceCurve(dt=drv.sim.dt)

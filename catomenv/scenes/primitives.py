@@ -130,6 +130,9 @@ def build_m1(
             "b_ids": np.array(b_ids, dtype=np.int64),
             "mu": float(mu),
             "E": float(E),
+            # DEMParams choice of the drivers: no rows for kinematic-kinematic pairs
+            # (the fixed column's bonds): same motion, and the wall force needs no filtering
+            "skip_kinematic_pairs": True,
         },
     )
 

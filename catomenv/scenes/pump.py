@@ -169,5 +169,8 @@ def build_pump(
             "device_radius": rd,
             "mu": float(mu),
             "E": float(E),
+            # DEMParams choice of the drivers: no rows for kinematic-kinematic pairs
+            # (wall bonds, device-wall overlaps): same motion, and the wall force needs no filtering
+            "skip_kinematic_pairs": True,
         },
     )

@@ -242,5 +242,8 @@ def build_square(
             "layer": np.array(ring, dtype=np.int64),
             "mu": float(mu),
             "E": float(E),
+            # DEMParams choice of the drivers: no rows for kinematic-kinematic pairs (frame
+            # bonds, E-O contacts; they carry exactly zero force): same motion and forces
+            "skip_kinematic_pairs": True,
         },
     )
