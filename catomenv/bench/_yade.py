@@ -300,6 +300,7 @@ def square_4x1_points(
     avg_steps: int = 100,
     dt_factor: float = 0.3,
     reconnect_every: int = 1,
+    dynamic_frames: bool = False,
     timeout: float = 3600.0,
 ) -> dict:
     """Yade force-elongation points of the Nz x 1 single-window square actuator vs Eq. (1).
@@ -308,6 +309,9 @@ def square_4x1_points(
     by dH (m), frame O = ring + bottom plane static, 4 ceil((Nz-1)/2) active modules with
     index-based reconnection every ``reconnect_every`` steps). Default dH in
     [0.05 r, 3.3 r] (r = 65 um): spacing <= 0.15 r per point keeps the moves quasi-static.
+    ``dynamic_frames=True`` makes the centre-line and ring modules dynamic (held by their
+    strong bonds, elastic frames as in catomenv's scene); only the two planes stay kinematic
+    (bottom fixed, top moved by dH). Default False: both frames rigid.
 
     Returns
     -------
@@ -340,6 +344,7 @@ def square_4x1_points(
         dH_max=2 * r * check_int("Nz", Nz, 2, 100),
     )
     params["Nz"] = Nz
+    params["dynamic_frames"] = bool(dynamic_frames)
     return run_yade_script("square_actuator", params, timeout)
 
 

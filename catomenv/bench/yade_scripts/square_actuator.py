@@ -24,6 +24,9 @@
 #            neighbour has the highest index among all its current neighbours. The rule is
 #            applied in Python every `reconnect_every` steps (break: cohesionBroken = True,
 #            normalAdhesion = shearAdhesion = 0; set: initCohesion = True).
+#   dynamic_frames (default False): the centre-line and ring modules are dynamic (free
+#            spheres held by their strong bonds, as in catomenv's scene) and only the two
+#            planes are kinematic (bottom fixed, top moved); the frames then deform elastically.
 #   All materials: E = young, poisson (= ks/kn) = ks_ratio, frictionAngle = atan(mu),
 #   density from m = 0.69 ug; Cundall damping; dt = dt_factor * PWaveTimeStep().
 # Force program per point dH_i (Fig. 7): frame E moves up to dH_i (v = v_max sin^2(pi t/T)
@@ -127,6 +130,7 @@ P = {
     "do_yield": False,
     "reconnect_every": 1,
     "detection_factor": 1.001,
+    "dynamic_frames": False,
 }
 P.update(read_params())
 
@@ -135,6 +139,7 @@ d = 2.0 * r
 tau = P["tau"]
 mu = P["mu"]
 Nz = int(P["Nz"])
+DYN = bool(P["dynamic_frames"])
 rho = P["mass"] / (4.0 / 3.0 * math.pi * r**3)
 phi = math.atan(mu)
 
@@ -159,7 +164,7 @@ mE, mO, mA = cmat("E", True), cmat("O", True), cmat("A", False)
 faces = [(1, 0), (-1, 0), (0, 1), (0, -1)]
 ring = [(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1) if (i, j) != (0, 0)]
 windows = [Nz - 2 * j for j in range(-(-(Nz - 1) // 2))]
-E, Oids, actives = [], [], []
+E, Oids, actives, plane = [], [], [], []
 index = {}
 for i in (-1, 0, 1):
     for j in (-1, 0, 1):
@@ -167,9 +172,10 @@ for i in (-1, 0, 1):
         E.append(
             O.bodies.append(utils.sphere((i * d, j * d, (Nz + 1) * d), r, material=mE, fixed=True))
         )
+        plane.append(E[-1])
 center = {}
 for z in range(1, Nz + 1):
-    b = O.bodies.append(utils.sphere((0, 0, z * d), r, material=mE, fixed=True))
+    b = O.bodies.append(utils.sphere((0, 0, z * d), r, material=mE, fixed=not DYN))
     E.append(b)
     center[b] = z
     index[b] = Nz + 1 - z
@@ -180,10 +186,11 @@ for z in range(1, Nz + 1):
             O.forces.setPermT(a, Vector3(-j * tau, i * tau, 0))  # tau * (z x n)
         else:
             Oids.append(
-                O.bodies.append(utils.sphere((i * d, j * d, z * d), r, material=mO, fixed=True))
+                O.bodies.append(utils.sphere((i * d, j * d, z * d), r, material=mO, fixed=not DYN))
             )
 Eset, Oset, Aset = set(E), set(Oids), set(actives)
-ref = {b: Vector3(O.bodies[b].state.pos) for b in E}
+DRIVEN = plane if DYN else E  # kinematic bodies moved by dH
+ref = {b: Vector3(O.bodies[b].state.pos) for b in DRIVEN}
 
 
 def should_cohere(i1, i2):
@@ -214,7 +221,7 @@ fac = P["detection_factor"]
 ig2 = Ig2_Sphere_Sphere_ScGeom6D(interactionDetectionFactor=fac)
 bo1 = Bo1_Sphere_Aabb(aabbEnlargeFactor=fac)
 ip2 = Ip2_CohFrictMat_CohFrictMat_CohFrictPhys(setCohesionNow=True, setCohesionOnNewContacts=False)
-lift = TranslationEngine(ids=E, translationAxis=(0, 0, 1), velocity=0.0)
+lift = TranslationEngine(ids=DRIVEN, translationAxis=(0, 0, 1), velocity=0.0)
 O.engines = [
     ForceResetter(),
     InsertionSortCollider([bo1]),
@@ -278,7 +285,7 @@ def average_force():
 
 
 def current_dH():
-    b = E[-1]
+    b = DRIVEN[-1]
     return O.bodies[b].state.pos[2] - ref[b][2]
 
 
@@ -290,7 +297,7 @@ def move_to(dH, steps):
         lift.velocity = vmax * math.sin(math.pi * (j + 0.5) * O.dt / T) ** 2
         step()
     lift.velocity = 0.0
-    for b in E:
+    for b in DRIVEN:
         O.bodies[b].state.vel = Vector3(0, 0, 0)
         O.bodies[b].state.pos = ref[b] + Vector3(0, 0, dH)
 
