@@ -248,6 +248,9 @@ def f_I(h, r, tau, mu=0.0, eps=1, k=K_SQUARE):
     ca, sa, cb, sb = _mi_trig(hh, r, k)
     s1 = sb * ca - cb * sa  # sin(beta - alpha)
     c1 = cb * ca + sb * sa  # cos(beta - alpha)
+    # at the alignment (h = h_max, clipped to it) sin(beta - alpha) is 0 by definition; the
+    # formula above leaves a ~1e-8 residue (a square root of rounding) there
+    s1 = np.where(hh >= h_range_I(r, k)[1], 0.0, s1)
     num = sb + eps * mu * cb  # Eq. (12) / N
     den = eps * mu * (1.0 + k * c1) + k * s1  # Eq. (15) * r / tau * N
     wedged = (num <= 0.0) | (den <= 0.0)  # Eqs. (19), (20)

@@ -4,8 +4,9 @@ Each sub-command lives in ``catomenv/commands/<name>.py`` and defines
 ``add_arguments(parser)`` and ``run(args) -> int``. Only the chosen sub-command's module
 is imported, so ``catomenv analytic`` never compiles a Numba kernel.
 
-User errors (:class:`catomenv.errors.CatomenvError`) are printed as one line on stderr
-with exit status 2, never as a Python traceback.
+User errors (:class:`catomenv.errors.CatomenvError`, and ``OSError`` from the file system,
+e.g. an unwritable ``--out``) are printed as one line on stderr with exit status 2, never
+as a Python traceback.
 """
 
 from __future__ import annotations
@@ -52,6 +53,10 @@ def main(argv: list[str] | None = None) -> int:
         return int(module.run(args) or 0)
     except CatomenvError as exc:
         print(f"catomenv {name}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # unwritable --out, missing directory, full disk: user errors
+        where = f" {exc.filename!r}" if exc.filename else ""
+        print(f"catomenv {name}: error: cannot use{where}: {exc.strerror or exc}", file=sys.stderr)
         return 2
 
 

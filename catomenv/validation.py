@@ -44,8 +44,10 @@ def check_real(
 
 def check_int(name: str, value, lo: int | None = None, hi: int | None = None) -> int:
     """Return ``int(value)`` if it is an integer in [lo, hi], else raise ConfigError."""
-    if isinstance(value, bool) or not isinstance(value, (int,)) and not (
-        hasattr(value, "__index__")
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int,))
+        and not (hasattr(value, "__index__"))
     ):
         if isinstance(value, float) and value.is_integer():
             value = int(value)

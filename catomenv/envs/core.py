@@ -226,7 +226,10 @@ def parse_env_kwargs(scene: str, kwargs: dict) -> tuple[dict, dict]:
     o["action_format"] = check_choice(
         "action_format", env.get("action_format", "box"), ("box", "dict")
     )
-    o["fast"] = bool(env.get("fast", True))
+    fast = env.get("fast", True)
+    if not isinstance(fast, (bool, np.bool_)):
+        raise ConfigError(f"fast must be True or False, got {fast!r}")
+    o["fast"] = bool(fast)
     o["_dH"] = env.get("dH")
     o["_payload"] = env.get("payload")
     o["_max_steps"] = env.get("max_steps")

@@ -92,10 +92,29 @@ class CatomParallelEnv(ParallelEnv):
     def step(self, actions: dict):
         if not self.agents:
             raise ConfigError("step() called after the episode ended; call reset()")
+        if not isinstance(actions, dict):
+            raise ConfigError(f"actions must be a dict {{agent: (2,) array}}, got {type(actions)}")
+        unknown = sorted(set(actions) - set(self.possible_agents))
+        if unknown:
+            raise ConfigError(
+                f"unknown agent(s) {unknown}; agents are catom_0 .. catom_{self.env.n_active - 1}"
+            )
         self._action[:] = 0.0
         for i, a in enumerate(self.possible_agents):
             if a in actions:
-                self._action[2 * i : 2 * i + 2] = np.asarray(actions[a], dtype=np.float32)
+                try:
+                    u = np.asarray(actions[a], dtype=np.float64)
+                except (TypeError, ValueError):
+                    raise ConfigError(
+                        f"action of {a} must be numeric, got {actions[a]!r}"
+                    ) from None
+                if u.shape != (2,):
+                    raise ConfigError(f"action of {a} must have shape (2,), got {u.shape}")
+                if not np.all(np.isfinite(u)):
+                    raise ConfigError(
+                        f"action of {a} contains NaN or inf; allowed: finite values in [-1, 1]"
+                    )
+                self._action[2 * i : 2 * i + 2] = u
         obs, rew, term, trunc, info = self.env.step(self._action)
         self._last_obs = obs
         agents = self.agents

@@ -478,6 +478,26 @@ class Simulation:
             "moment_twist": CF[:, CF_MT].copy(),
         }
 
+    def elastic_energy(self, dynamic_only: bool = True) -> float:
+        """Elastic energy of the live contact springs, J: Fn^2/2kn + |Fs|^2/2ks + |Mb|^2/2kr
+        + Mt^2/2ktw (as :mod:`catomenv.physics.energy`), available without the ledger.
+
+        ``dynamic_only``: only contacts with at least one dynamic body (contacts between
+        two kinematic bodies, e.g. a pump's device overlapping its walls, act on nothing).
+        """
+        from .layout import CF_IKN, CF_IKR, CF_IKS, CF_IKTW
+
+        k = self._live()
+        if dynamic_only:
+            dyn = self.bodies.dynamic
+            k = k[dyn[self._CI[k, CI_I]] | dyn[self._CI[k, CI_J]]]
+        CF = self._CF
+        fs2 = np.sum(CF[k, CF_FS : CF_FS + 3] ** 2, axis=1)
+        mb2 = np.sum(CF[k, CF_MB : CF_MB + 3] ** 2, axis=1)
+        u = CF[k, CF_FN] ** 2 * CF[k, CF_IKN] + fs2 * CF[k, CF_IKS]
+        u = u + mb2 * CF[k, CF_IKR] + CF[k, CF_MT] ** 2 * CF[k, CF_IKTW]
+        return float(0.5 * np.sum(u))
+
     def weak_partners(self, i: int) -> np.ndarray:
         """Sorted ids of the bodies weakly bonded to body i."""
         c = self.contacts()

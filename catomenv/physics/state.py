@@ -154,8 +154,10 @@ class Bodies:
             a = getattr(self, f.name)
             if not isinstance(a, np.ndarray):
                 raise ConfigError(f"Bodies.{f.name} must be a numpy array, got {type(a).__name__}")
-            want = (n, 3) if f.name in ("pos", "vel", "angvel", "torque", "force") else (
-                (n, 4) if f.name == "quat" else (n,)
+            want = (
+                (n, 3)
+                if f.name in ("pos", "vel", "angvel", "torque", "force")
+                else ((n, 4) if f.name == "quat" else (n,))
             )
             if a.shape != want:
                 raise ConfigError(f"Bodies.{f.name} has shape {a.shape}, expected {want}")

@@ -38,7 +38,7 @@ def build_scene(cfg) -> Scene:
         return build_square(sc.Nz, sc.Nx, sc.window, name=cfg.name, **common)
     return build_pump(
         sc.Nz,
-        h_start=sc.h_start_r * sc.r if abs(sc.h_start_r) < 1.0 else 0.0,
+        h_start=sc.h_start_r * sc.r,
         column_below=sc.column_below,
         column_above=sc.column_above,
         planar=sc.planar,
