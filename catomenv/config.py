@@ -8,6 +8,7 @@ other catomenv tools; all the other keys are documented below and in ``docs/repr
 .. code-block:: yaml
 
     name: square_8x2_single          # free text, used for output names
+    fidelity: elastic                # elastic | rigid-frames | analytic (catomenv.fidelity)
     scene:
       kind: square                   # primitive_m1 | square | pump
       r: 65.0e-6                     # module radius r, m (Sec. 4)
@@ -15,7 +16,8 @@ other catomenv tools; all the other keys are documented below and in ``docs/repr
                                      # pump: number of active modules in the column
       Nx: 2                          # square: number of concentric layers (Sec. 2.3.1)
       window: single                 # square: single (1x1, p = 2) | double (1x2, p = 3)
-      h_start_r: 0.0                 # primitive_m1: initial local h of Eq. (16), units of r
+      h_start_r: 0.0                 # primitive_m1: initial local h of Eq. (16), units of r,
+                                     # in [-1.0176, 0.9823]; pump: h of Eq. (7), in [-1, 1)
       column_below: 2                # primitive_m1/pump: fixed modules below the start
       column_above: 2                # primitive_m1/pump: fixed modules above (climbing room)
       planar: false                  # pump: block the out-of-plane DOFs of the actives
@@ -39,6 +41,7 @@ other catomenv tools; all the other keys are documented below and in ``docs/repr
       speed: 0.05                    # wall speed during the fast move, m/s
       creep_s0: 2.5                  # final slow approach, units of s0 = tau/(ks r)
       creep_steps: 3000              # DEM steps of the final approach
+      creep_profile: linear          # final approach speed: linear (constant) | smooth (sin^2)
       unbalanced_tol: 1.0e-4         # equilibrium: unbalanced-force ratio below this
       force_rtol: 1.0e-4             # ... and the wall force changed less than this (rel.)
       check_every: 100               # DEM steps between equilibrium checks
@@ -61,6 +64,8 @@ from .validation import check_choice, check_int, check_keys, check_real
 SCENE_KINDS = ("primitive_m1", "square", "pump")
 WINDOWS = ("single", "double")
 PROGRAM_KINDS = ("lifting", "lifting_yield")
+#: fidelity levels of a measurement (catomenv.fidelity.FIDELITIES)
+FIDELITIES = ("elastic", "rigid-frames", "analytic")
 
 
 def _window_name(value) -> str:
@@ -94,7 +99,10 @@ class SceneConfig:
         check_int("scene.Nx", self.Nx, 1, 64)
         object.__setattr__(self, "window", _window_name(self.window))
         # M-I, k = 1: h in [-h0, 2r - h0) within one attachment (Appendix A.1, Eq. (2)).
-        check_real("scene.h_start_r", self.h_start_r, -1.0176, 0.9823)
+        if self.kind == "pump":  # h of Eq. (7) in [-r, r)
+            check_real("scene.h_start_r", self.h_start_r, -1.0, 1.0, hi_open=True)
+        else:
+            check_real("scene.h_start_r", self.h_start_r, -1.0176, 0.9823)
         check_int("scene.column_below", self.column_below, 1, 64)
         check_int("scene.column_above", self.column_above, 1, 512)
         if not isinstance(self.planar, bool):
@@ -158,6 +166,7 @@ class ProgramConfig:
     speed: float = 0.05
     creep_s0: float = 2.5
     creep_steps: int = 3000
+    creep_profile: str = "linear"
     unbalanced_tol: float = 1e-4
     force_rtol: float = 1e-4
     check_every: int = 100
@@ -173,6 +182,7 @@ class ProgramConfig:
         check_real("program.speed", self.speed, 0.0, 100.0, lo_open=True, unit="m/s")
         check_real("program.creep_s0", self.creep_s0, 0.0, 1e6)
         check_int("program.creep_steps", self.creep_steps, 1, 10**8)
+        check_choice("program.creep_profile", self.creep_profile, ("linear", "smooth"))
         check_real("program.unbalanced_tol", self.unbalanced_tol, 0.0, 1.0, lo_open=True)
         check_real("program.force_rtol", self.force_rtol, 0.0, 1.0, lo_open=True)
         check_int("program.check_every", self.check_every, 1, 10**7)
@@ -185,11 +195,15 @@ class Config:
     """A whole config file: scene, module material, actuation, DEM and loading program."""
 
     name: str = "unnamed"
+    fidelity: str = "elastic"
     scene: SceneConfig = field(default_factory=SceneConfig)
     module: ModuleConfig = field(default_factory=ModuleConfig)
     actuation: ActuationConfig = field(default_factory=ActuationConfig)
     dem: DEMConfig = field(default_factory=DEMConfig)
     program: ProgramConfig = field(default_factory=ProgramConfig)
+
+    def __post_init__(self):
+        check_choice("fidelity", self.fidelity, FIDELITIES)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -198,6 +212,9 @@ class Config:
         """New config with dotted keys replaced, e.g. ``{"module.mu": 0.1}`` (validated)."""
         d = self.to_dict()
         for key, value in overrides.items():
+            if key == "fidelity":
+                d["fidelity"] = value
+                continue
             parts = key.split(".")
             if len(parts) != 2 or parts[0] not in _SECTIONS:
                 raise ConfigError(
@@ -245,12 +262,12 @@ def config_from_dict(data: dict[str, Any]) -> Config:
     if not isinstance(data, dict):
         raise ConfigError(f"a config must be a mapping, got {type(data).__name__}")
     data = copy.deepcopy(data)
-    check_keys("the config", data, ["name", *list(_SECTIONS)])
+    check_keys("the config", data, ["name", "fidelity", *list(_SECTIONS)])
     name = data.get("name", "unnamed")
     if not isinstance(name, str) or not name:
         raise ConfigError(f"name must be a non-empty string, got {name!r}")
     sections = {k: _section(k, cls, data.get(k)) for k, cls in _SECTIONS.items()}
-    return Config(name=name, **sections)
+    return Config(name=name, fidelity=data.get("fidelity", "elastic"), **sections)
 
 
 def load_config(path: str | Path) -> Config:
@@ -263,7 +280,10 @@ def load_config(path: str | Path) -> Config:
     try:
         data = yaml.safe_load(p.read_text())
     except yaml.YAMLError as exc:
-        raise ConfigError(f"config file {str(p)!r} is not valid YAML: {exc}") from None
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ConfigError(f"config file {str(p)!r} is not valid YAML{where}: {what}") from None
     return config_from_dict(data or {})
 
 
@@ -283,4 +303,5 @@ __all__ = [
     "load_config",
     "configs_dir",
     "replace",
+    "FIDELITIES",
 ]

@@ -1,4 +1,6 @@
-"""``catomenv measure CONFIG [--out DIR]``: run the quasi-static DEM program of a scene config.
+"""``catomenv measure CONFIG [--out DIR] [--fidelity F] [--tolerance TOL]``: run the
+quasi-static program of a scene config (at the config's fidelity, or the cheapest fidelity
+and setting meeting a force tolerance, :mod:`catomenv.fidelity.select`).
 
 Writes ``DIR/force.csv`` (``dH_m``, ``lifting_N``, ``yield_N``, for primitives ``h_m``,
 the analytic values alongside, convergence flags and steps per point) and
@@ -27,6 +29,23 @@ def add_arguments(p):
         help="override a config value, e.g. --set module.mu=0.1 (repeatable)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--fidelity",
+        default=None,
+        choices=("elastic", "rigid-frames", "analytic"),
+        help="fidelity level (default: the config's 'fidelity', elastic)",
+    )
+    p.add_argument(
+        "--tolerance",
+        type=float,
+        default=None,
+        metavar="TOL",
+        help="run the cheapest fidelity and setting whose relative L2 force error in "
+        "docs/speed-vs-error.json is <= TOL (catomenv.fidelity.select)",
+    )
+    p.add_argument(
+        "--table", default=None, help="speed-vs-error JSON for --tolerance (default: docs/)"
+    )
 
 
 def parse_overrides(items: list[str]) -> dict:
@@ -61,6 +80,19 @@ def run(args) -> int:
     cfg = load_config(args.config)
     if args.set:
         cfg = cfg.with_overrides(parse_overrides(args.set))
+    if args.fidelity:
+        cfg = cfg.with_overrides({"fidelity": args.fidelity})
+    chosen = None
+    if args.tolerance is not None:
+        from ..fidelity.select import config_for_tolerance
+
+        cfg, fidelity, chosen = config_for_tolerance(cfg, args.tolerance, args.table)
+        cfg = cfg.with_overrides({"fidelity": fidelity})
+        print(
+            f"tolerance {args.tolerance:g}: {fidelity}/{chosen['setting']} "
+            f"(bench error {chosen['error']:.3g}, {chosen.get('time_s', chosen['wall_s']):.3g} s "
+            f"on the bench curve; overrides {chosen.get('overrides') or {}})"
+        )
     out = Path(args.out or Path("out") / cfg.name)
     out.mkdir(parents=True, exist_ok=True)
     cols, info = measure_curve(cfg, progress=not args.no_progress)
@@ -68,6 +100,10 @@ def run(args) -> int:
     plot_curve(out / "force.png", cols, f"{cfg.name}: E = {cfg.module.E / 1e6:g} MPa, "
                f"mu = {cfg.module.mu:g}", cfg.scene.r)  # fmt: skip
     info.update(deviation_summary(cols))
+    if chosen is not None:
+        info["tolerance"] = float(args.tolerance)
+        info["setting"] = f"{chosen['level']}/{chosen['setting']}"
+        info["bench_error"] = float(chosen["error"])
     info["ms_per_point"] = 1e3 * info["wall_s"] / max(info["points"], 1)
     (out / "summary.json").write_text(json.dumps(info, indent=2, default=float))
     for k, v in info.items():

@@ -1,7 +1,9 @@
 """Natively vectorised envs: ``gym.make_vec(id, n, vectorization_mode="vector_entry_point")``.
 
 All copies live in one :class:`~catomenv.fidelity.analytic_backend.AnalyticBackend` with
-``n_envs = num_envs`` and are stepped by one ``@njit`` call per step. Semantics equal
+``n_envs = num_envs`` and are stepped by one ``@njit`` call per step (from
+``PARALLEL_MIN_ENVS`` copies on, chunks of copies on Numba's threads; the numbers do not
+depend on it). Each step returns a fresh observation array (no copy). Semantics equal
 ``num_envs`` single envs made with the same kwargs, sub-env ``i`` seeded with
 ``seed + i``; autoreset is Gymnasium's default NEXT_STEP (the step after an episode ends
 resets that sub-env, ignoring its action, and returns its reset observation with reward 0).
@@ -16,7 +18,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..errors import ConfigError
-from ..fidelity.analytic_backend import all_finite
+from ..fidelity.analytic_backend import actions_finite
 from ..validation import check_int
 from .core import action_space, finish_options, observation_space, parse_env_kwargs
 
@@ -93,9 +95,12 @@ class CatomVectorEnv(VectorEnv):
         if a.dtype not in (np.float32, np.float64) or not a.flags.c_contiguous:
             self._act[:] = a
             a = self._act
-        if not all_finite(a):
+        if not actions_finite(a):
             raise ConfigError("actions contain NaN or inf; allowed: finite values in [-1, 1]")
         b = self.backend
+        # a fresh observation buffer each step: the kernel writes every row of it, so it can
+        # be returned without a copy (the caller owns it; the next step writes a new one)
+        b.obs = np.empty_like(b.obs)
         b.env_step(a)
         rew = b.rew.copy()
         term = b.term.copy()
@@ -114,7 +119,7 @@ class CatomVectorEnv(VectorEnv):
             "moved": b.moved.copy(),
         }
         self._autoreset = term | trunc
-        return b.obs.copy(), rew, term, trunc, info
+        return b.obs, rew, term, trunc, info
 
 
 def make_square_vector(num_envs: int = 1, **kwargs) -> CatomVectorEnv:

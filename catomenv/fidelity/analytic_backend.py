@@ -4,7 +4,13 @@ Natively batched: one :class:`AnalyticBackend` holds ``n_envs`` independent copi
 scene as structure-of-arrays state, and :meth:`AnalyticBackend.env_step` advances all of
 them in one ``@njit(cache=True)`` call (used by the single env with ``n_envs=1`` and by
 the native vector env). The :class:`~catomenv.fidelity.base.ActuatorBackend` methods act
-on copy 0.
+on copy 0. Speed (same numbers, bit for bit): from ``PARALLEL_MIN_ENVS`` copies on, chunks
+of copies run on Numba's threads (``prange``, one scratch row per chunk); the M-I angle and
+force of Eqs. (16)-(17) and the pump geometry of Eqs. (27)-(29) go through direct-mapped
+memos keyed by the exact local displacement h (:func:`new_memo`,
+:func:`new_geometry_memo`); the push step of M-I scenes runs its four passes in one loop
+(``TASK_PUSH_REFERENCE`` keeps the separate passes for the tests); the per-copy helpers
+are inlined.
 
 Model (rigid modules, quasi-static, no gravity, lifting direction epsilon = +1):
 
@@ -53,7 +59,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ..errors import ConfigError
 from ..validation import check_choice, check_int, check_keys, check_real
@@ -92,6 +98,8 @@ M3_ALPHA_MAX = math.asin(1.0 / (2.0 * K3))
 M3_DPHI_CYCLE = 4.0 * M3_ALPHA_MAX
 
 TASK_PUSH, TASK_LIFT = 0, 1
+#: push through the separate passes (the reference the fused push path is tested against)
+TASK_PUSH_REFERENCE = 2
 N_MODULE_FEATURES = 7
 N_GLOBAL_FEATURES = 6
 
@@ -132,13 +140,31 @@ def m1_alpha(h, r):
     return math.atan2(sa, ca)
 
 
-@njit(cache=True)
-def m1_reconnect(H, a, status, alpha, amax, mode, r, h0, h_align):
+#: slots of the direct-mapped memo of m1_alpha / m1_unit_force (a power of 2)
+MEMO_SLOTS = 64
+
+
+def new_memo() -> np.ndarray:
+    """Empty direct-mapped memo of m1_alpha (rows 0/1: keys h in m, values) and
+    m1_unit_force (rows 2/3), slot ``int(|h| 1e12) & (MEMO_SLOTS - 1)``; keys NaN: no hit.
+
+    Both are pure functions of h for the fixed r and mu of a backend, so a hit (exact
+    equality of h) returns the very number the function would compute.
+    """
+    m = np.zeros((4, MEMO_SLOTS))
+    m[0] = np.nan
+    m[2] = np.nan
+    return m
+
+
+@njit(cache=True, inline="always")
+def m1_reconnect(H, a, status, alpha, amax, mode, r, h0, h_align, memo):
     """Apply the reconnection controls at elongation H (m) before an increment (Sec. 3.3).
 
     release -> released; index rule on a stuck or released module -> reattach to the
     fixed module the index rule reaches at H (never backwards) or deactivate.
     """
+    a_rule = int(math.floor((H + h0) / (2.0 * r)))
     for i in range(a.shape[0]):
         s = status[i]
         if s == _DEAD:
@@ -147,7 +173,7 @@ def m1_reconnect(H, a, status, alpha, amax, mode, r, h0, h_align):
         if m == _RELEASE:
             status[i] = _REL
         elif m == _INDEX and (s == _STUCK or s == _REL):
-            ai = int(math.floor((H + h0) / (2.0 * r)))
+            ai = a_rule
             if ai > amax[i]:
                 ai = amax[i]
             if ai > a[i]:
@@ -158,11 +184,17 @@ def m1_reconnect(H, a, status, alpha, amax, mode, r, h0, h_align):
                 alpha[i] = M1_ALPHA_ALIGN
             else:
                 status[i] = _ENG
-                alpha[i] = m1_alpha(h, r)
+                kk = int(abs(h) * 1e12) & (MEMO_SLOTS - 1)  # memo_alpha, inlined
+                if memo[0, kk] == h:
+                    alpha[i] = memo[1, kk]
+                else:
+                    alpha[i] = m1_alpha(h, r)
+                    memo[0, kk] = h
+                    memo[1, kk] = alpha[i]
 
 
-@njit(cache=True)
-def m1_move(H_new, a, status, alpha, amax, mode, torque, r, h0, h_align):
+@njit(cache=True, inline="always")
+def m1_move(H_new, a, status, alpha, amax, mode, torque, r, h0, h_align, memo):
     """Advance the engaged modules to elongation H_new (m); return the energy drawn (J).
 
     Index rule: reattach at h = 2r - h0 while fixed modules remain; hold: blocked there
@@ -173,10 +205,6 @@ def m1_move(H_new, a, status, alpha, amax, mode, torque, r, h0, h_align):
     """
     h_re = 2.0 * r - h0
     w = 0.0
-    last_h = math.inf  # two-entry memo: modules of one row share one of few h values
-    last_alpha = 0.0
-    prev_h = math.inf
-    prev_alpha = 0.0
     for i in range(a.shape[0]):
         if status[i] != _ENG:
             continue
@@ -193,45 +221,37 @@ def m1_move(H_new, a, status, alpha, amax, mode, torque, r, h0, h_align):
                 status[i] = _DEAD
                 alpha[i] = M1_ALPHA_ALIGN
             else:
-                if h == last_h:
-                    alpha[i] = last_alpha
-                elif h == prev_h:
-                    alpha[i] = prev_alpha
+                kk = int(abs(h) * 1e12) & (MEMO_SLOTS - 1)  # memo_alpha, inlined
+                if memo[0, kk] == h:
+                    alpha[i] = memo[1, kk]
                 else:
-                    prev_h, prev_alpha = last_h, last_alpha
-                    last_h = h
-                    last_alpha = m1_alpha(h, r)
-                    alpha[i] = last_alpha
+                    alpha[i] = m1_alpha(h, r)
+                    memo[0, kk] = h
+                    memo[1, kk] = alpha[i]
         if status[i] == _ENG:  # charged like the force: only if still pushing at the end
             dphi = 2.0 * alpha[i] + M1_DPHI_ATTACH * a[i] - phi0
             w += abs(torque[i]) * dphi
     return w
 
 
-@njit(cache=True)
-def m1_forces(H, a, status, torque, r, tau, mu, cap, fmod):
+@njit(cache=True, inline="always")
+def m1_forces(H, a, status, torque, r, tau, mu, cap, fmod, memo):
     """Per-module M-I forces (N) into fmod and their sum, Eqs. (1) and (16).
 
     Engaged module i: f = (tau_i / r) * f_I(h_i) r / tau_max-free factor, |f| <= cap tau / r.
     """
     total = 0.0
     fmax = cap * tau / r
-    last_h = math.inf  # two-entry memo: modules of one row share one of few h values
-    last_g = 0.0
-    prev_h = math.inf
-    prev_g = 0.0
     for i in range(a.shape[0]):
         if status[i] == _ENG:
             h = H - 2.0 * r * a[i]
-            if h == last_h:
-                g = last_g
-            elif h == prev_h:
-                g = prev_g
+            kk = int(abs(h) * 1e12) & (MEMO_SLOTS - 1)  # memo_unit_force, inlined
+            if memo[2, kk] == h:
+                g = memo[3, kk]
             else:
-                prev_h, prev_g = last_h, last_g
-                last_h = h
-                last_g = m1_unit_force(h, r, mu)
-                g = last_g
+                g = m1_unit_force(h, r, mu)
+                memo[2, kk] = h
+                memo[3, kk] = g
             f = torque[i] / r * g
             if f > fmax:
                 f = fmax
@@ -263,7 +283,7 @@ def m1_init(H, a, status, alpha, fmod, amax, r, h0, h_align):
 
 
 # --- M-III kernels ---------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def m3_lower(s, c, w, k):
     """(c_{i-1}, s_{i-1}) from (s_i, c_i) and w_i, Eq. (27)."""
     # same operation order as catomenv.analytic._mapdown: the sliding signs of Eq. (30)
@@ -285,7 +305,7 @@ def m3_s_min(k):
     return -sl
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def m3_geometry(h, r, k, s_min, s, c, sb, cb):
     """Angles of a column of n M-III modules at top displacement h (m), Eqs. (27)-(29).
 
@@ -307,7 +327,44 @@ def m3_geometry(h, r, k, s_min, s, c, sb, cb):
         cb[i - 1] = k * (2.0 - c[i] - cl)
 
 
-@njit(cache=True)
+#: slots of the direct-mapped memo of the pump geometry (a power of 2)
+GEOM_SLOTS = 32
+
+
+def new_geometry_memo(n: int) -> np.ndarray:
+    """Empty memo of :func:`m3_geometry_memo` for n modules (row: h, s, c, sb, cb, alpha)."""
+    m = np.zeros((GEOM_SLOTS, 1 + 5 * n))
+    m[:, 0] = np.nan
+    return m
+
+
+@njit(cache=True, inline="always")
+def m3_geometry_memo(h, r, k, s_min, s, c, sb, cb, ang, gm):
+    """:func:`m3_geometry` at h (m) and ang[i] = atan2(s_i, c_i) (rad) through a
+    direct-mapped memo keyed by the exact h: a pure function of h for the fixed r, k of a
+    backend, so a hit gives the very numbers the functions compute."""
+    n = s.shape[0]
+    kk = int(abs(h) * 1e12) & (GEOM_SLOTS - 1)
+    if gm[kk, 0] == h:
+        for i in range(n):
+            s[i] = gm[kk, 1 + i]
+            c[i] = gm[kk, 1 + n + i]
+            sb[i] = gm[kk, 1 + 2 * n + i]
+            cb[i] = gm[kk, 1 + 3 * n + i]
+            ang[i] = gm[kk, 1 + 4 * n + i]
+    else:
+        m3_geometry(h, r, k, s_min, s, c, sb, cb)
+        gm[kk, 0] = h
+        for i in range(n):
+            ang[i] = math.atan2(s[i], c[i])
+            gm[kk, 1 + i] = s[i]
+            gm[kk, 1 + n + i] = c[i]
+            gm[kk, 1 + 2 * n + i] = sb[i]
+            gm[kk, 1 + 3 * n + i] = cb[i]
+            gm[kk, 1 + 4 * n + i] = ang[i]
+
+
+@njit(cache=True, inline="always")
 def m3_forces(s, c, sb, cb, taus, r, k, mu, direction, N):
     """Normal forces N_i (N) of Eq. (25) with N_0 = 0; returns f_III = N_n, Eq. (26).
 
@@ -344,14 +401,14 @@ def m3_forces(s, c, sb, cb, taus, r, k, mu, direction, N):
     return prev
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def m3_top_h(H, r):
     """Local displacement h (m) of the top module at elongation H (m), Eq. (7)."""
     x = H + r
     return x - math.floor(x / (2.0 * r)) * (2.0 * r) - r
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def m3_effective(status, eff):
     """eff_i = module i and every module above it engaged (the chain to the wall is intact)."""
     ok = True
@@ -360,18 +417,18 @@ def m3_effective(status, eff):
         eff[i] = ok
 
 
-@njit(cache=True)
-def m3_update(H, r, k, s_min, mode, status, alpha, att, s, c, sb, cb, eff, torque, moving):
+@njit(cache=True, inline="always")
+def m3_update(H, r, k, s_min, mode, status, alpha, att, s, c, sb, cb, eff, torque, moving, ang, gm):
     """New geometry at H (m): detect reattachments (alpha wraps), stuck modules, energy (J).
 
     Called after the wall moved to H (``moving``) or with the wall still (``not moving``,
     only the status of stuck modules is refreshed).
     """
     m3_effective(status, eff)
-    m3_geometry(m3_top_h(H, r), r, k, s_min, s, c, sb, cb)
+    m3_geometry_memo(m3_top_h(H, r), r, k, s_min, s, c, sb, cb, ang, gm)
     w = 0.0
     for i in range(s.shape[0]):
-        an = math.atan2(s[i], c[i])
+        an = ang[i]
         wrap = moving and an < alpha[i] - M3_ALPHA_MAX
         dalpha = an - alpha[i] + (2.0 * M3_ALPHA_MAX if wrap else 0.0)
         stuck_now = False
@@ -386,7 +443,7 @@ def m3_update(H, r, k, s_min, mode, status, alpha, att, s, c, sb, cb, eff, torqu
     return w
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def m3_reconnect(mode, status):
     """Reconnection controls before an increment: release; index rule re-engages."""
     for i in range(status.shape[0]):
@@ -396,7 +453,7 @@ def m3_reconnect(mode, status):
             status[i] = _ENG
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def m3_wall_force(status, eff, torque, taus, s, c, sb, cb, r, k, mu, cap, tau, N):
     """f_III (N) with effective torques (0 below a cut of the chain), Eqs. (25)-(26)."""
     m3_effective(status, eff)
@@ -413,7 +470,7 @@ def m3_wall_force(status, eff, torque, taus, s, c, sb, cb, r, k, mu, cap, tau, N
 
 
 # --- shared env-step helpers -----------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def decode_action(act, tau, torque, mode):
     """Flat action row (2n,) in [-1, 1] -> torque (N m) and reconnection mode (int8).
 
@@ -447,6 +504,39 @@ def all_finite(a):
 
 
 @njit(cache=True)
+def _max_exponent32(u):
+    """Largest exponent field (bits 23-30) over the float32 bit patterns u (branch-free
+    max, vectorised); 0x7F800000 means some entry is inf or NaN."""
+    m = np.uint32(0)
+    for i in range(u.shape[0]):
+        v = u[i] & np.uint32(0x7F800000)
+        m = v if v > m else m
+    return m
+
+
+@njit(cache=True)
+def _max_exponent64(u):
+    """As :func:`_max_exponent32` for float64 bit patterns (0x7FF0000000000000: inf/NaN)."""
+    m = np.uint64(0)
+    for i in range(u.shape[0]):
+        v = u[i] & np.uint64(0x7FF0000000000000)
+        m = v if v > m else m
+    return m
+
+
+def actions_finite(a: np.ndarray) -> bool:
+    """True if every entry of the C-contiguous float32/float64 array ``a`` is finite.
+
+    Same answer as :func:`all_finite`, from the exponent bits (no branch per entry).
+    """
+    if a.dtype == np.float32:
+        return _max_exponent32(a.reshape(-1).view(np.uint32)) != 0x7F800000
+    if a.dtype == np.float64:
+        return _max_exponent64(a.reshape(-1).view(np.uint64)) != 0x7FF0000000000000
+    return bool(all_finite(np.asarray(a, dtype=np.float64).reshape(a.shape[0], -1)))
+
+
+@njit(cache=True)
 def _clip1(x):
     if x > 1.0:
         return 1.0
@@ -455,7 +545,7 @@ def _clip1(x):
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def write_obs(obs, phase_n, att_n, fmod, status, fscale, glob):
     """Observation row: n x 7 module features then 6 globals (see catomenv.envs.core)."""
     n = status.shape[0]
@@ -480,7 +570,7 @@ def write_obs(obs, phase_n, att_n, fmod, status, fscale, glob):
         obs[j + q] = glob[q]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def finish_step(
     e,
     F,
@@ -544,7 +634,9 @@ def finish_step(
 
 
 @njit(cache=True)
-def m1_env_step(
+def m1_env_range(
+    lo,
+    hi,
     actions,
     H,
     H0,
@@ -561,6 +653,7 @@ def m1_env_step(
     phase_n,
     att_n,
     glob,
+    memo,
     r,
     tau,
     mu,
@@ -587,21 +680,135 @@ def m1_env_step(
     term,
     trunc,
 ):
-    """One env step of every copy of an M-I scene (square actuator or primitive)."""
+    """One env step of copies lo .. hi-1 of an M-I scene (square actuator or primitive)."""
     n = a.shape[1]
-    for e in range(H.shape[0]):
+    h_re = 2.0 * r - h0
+    for e in range(lo, hi):
+        if task == TASK_PUSH:
+            # push: per module decode, reconnect (old H), move (new H), force, in one pass:
+            # the operations of decode_action, m1_reconnect, m1_move and m1_forces in the
+            # same order (same numbers; TASK_PUSH_REFERENCE runs the separate passes)
+            H_old = H[e]
+            nmov[e] += 1
+            H[e] = H0[e] + nmov[e] * dH
+            H_new = H[e]
+            a_rule = int(math.floor((H_old + h0) / (2.0 * r)))
+            act = actions[e]
+            ae = a[e]
+            se = status[e]
+            al = alpha[e]
+            fm = fmod[e]
+            W = 0.0
+            F = 0.0
+            fmax = cap * tau / r
+            n_eng = 0
+            all_dead = True
+            for i in range(n):
+                u = act[2 * i]
+                if u > 1.0:
+                    u = 1.0
+                elif u < -1.0:
+                    u = -1.0
+                tq = u * tau
+                torque[i] = tq
+                v = act[2 * i + 1]
+                if v < -1.0 / 3.0:
+                    m = _RELEASE
+                elif v < 1.0 / 3.0:
+                    m = _HOLD
+                else:
+                    m = _INDEX
+                mode[i] = m
+                s = se[i]
+                # m1_reconnect
+                if s != _DEAD:
+                    if m == _RELEASE:
+                        se[i] = _REL
+                    elif m == _INDEX and (s == _STUCK or s == _REL):
+                        ai = a_rule
+                        if ai > amax[i]:
+                            ai = amax[i]
+                        if ai > ae[i]:
+                            ae[i] = ai
+                        h = H_old - 2.0 * r * ae[i]
+                        if ae[i] == amax[i] and h >= h_align:
+                            se[i] = _DEAD
+                            al[i] = M1_ALPHA_ALIGN
+                        else:
+                            se[i] = _ENG
+                            kk = int(abs(h) * 1e12) & (MEMO_SLOTS - 1)
+                            if memo[0, kk] == h:
+                                al[i] = memo[1, kk]
+                            else:
+                                al[i] = m1_alpha(h, r)
+                                memo[0, kk] = h
+                                memo[1, kk] = al[i]
+                # m1_move
+                if se[i] == _ENG:
+                    phi0 = 2.0 * al[i] + M1_DPHI_ATTACH * ae[i]
+                    h = H_new - 2.0 * r * ae[i]
+                    if m == _HOLD and ae[i] < amax[i] and h >= h_re:
+                        se[i] = _STUCK
+                        al[i] = M1_ALPHA_RE
+                    else:
+                        while h >= h_re and ae[i] < amax[i]:
+                            ae[i] += 1
+                            h -= 2.0 * r
+                        if ae[i] == amax[i] and h >= h_align:
+                            se[i] = _DEAD
+                            al[i] = M1_ALPHA_ALIGN
+                        else:
+                            kk = int(abs(h) * 1e12) & (MEMO_SLOTS - 1)
+                            if memo[0, kk] == h:
+                                al[i] = memo[1, kk]
+                            else:
+                                al[i] = m1_alpha(h, r)
+                                memo[0, kk] = h
+                                memo[1, kk] = al[i]
+                    if se[i] == _ENG:
+                        dphi = 2.0 * al[i] + M1_DPHI_ATTACH * ae[i] - phi0
+                        W += abs(tq) * dphi
+                # m1_forces
+                st = se[i]
+                if st == _ENG:
+                    h = H_new - 2.0 * r * ae[i]
+                    kk = int(abs(h) * 1e12) & (MEMO_SLOTS - 1)
+                    if memo[2, kk] == h:
+                        g = memo[3, kk]
+                    else:
+                        g = m1_unit_force(h, r, mu)
+                        memo[2, kk] = h
+                        memo[3, kk] = g
+                    f = tq / r * g
+                    if f > fmax:
+                        f = fmax
+                    elif f < -fmax:
+                        f = -fmax
+                    fm[i] = f
+                    F += f
+                else:
+                    fm[i] = 0.0
+                n_eng += st == _ENG
+                all_dead = all_dead and st == _DEAD
+                phase_n[i] = al[i] / M1_ALPHA_ALIGN if st != _REL else 0.0
+                att_n[i] = ae[i] / att_scale
+            finish_step(e, F, W, True, n_eng, all_dead, H, t, stall, task, payload, w_energy,
+                        dH, n, tau, r, max_steps, stall_limit, stroke, cycle, fscale, rew,
+                        rforce, renergy, force, work, moved, term, trunc, glob)  # fmt: skip
+            write_obs(obs[e], phase_n, att_n, fmod[e], status[e], fscale, glob)
+            continue
         decode_action(actions[e], tau, torque, mode)
-        m1_reconnect(H[e], a[e], status[e], alpha[e], amax, mode, r, h0, h_align)
+        m1_reconnect(H[e], a[e], status[e], alpha[e], amax, mode, r, h0, h_align, memo)
         mv = True
         if task == TASK_LIFT:
-            f0 = m1_forces(H[e], a[e], status[e], torque, r, tau, mu, cap, fmod[e])
+            f0 = m1_forces(H[e], a[e], status[e], torque, r, tau, mu, cap, fmod[e], memo)
             mv = f0 >= payload
         W = 0.0
         if mv:
             nmov[e] += 1
             H[e] = H0[e] + nmov[e] * dH
-            W = m1_move(H[e], a[e], status[e], alpha[e], amax, mode, torque, r, h0, h_align)
-        F = m1_forces(H[e], a[e], status[e], torque, r, tau, mu, cap, fmod[e])
+            W = m1_move(H[e], a[e], status[e], alpha[e], amax, mode, torque, r, h0, h_align, memo)
+        F = m1_forces(H[e], a[e], status[e], torque, r, tau, mu, cap, fmod[e], memo)
         n_eng = 0
         all_dead = True
         for i in range(n):
@@ -617,6 +824,333 @@ def m1_env_step(
             mv,
             n_eng,
             all_dead,
+            H,
+            t,
+            stall,
+            task,
+            payload,
+            w_energy,
+            dH,
+            n,
+            tau,
+            r,
+            max_steps,
+            stall_limit,
+            stroke,
+            cycle,
+            fscale,
+            rew,
+            rforce,
+            renergy,
+            force,
+            work,
+            moved,
+            term,
+            trunc,
+            glob,
+        )
+        write_obs(obs[e], phase_n, att_n, fmod[e], status[e], fscale, glob)
+
+
+@njit(cache=True)
+def m1_env_step(
+    actions,
+    H,
+    H0,
+    nmov,
+    t,
+    stall,
+    a,
+    status,
+    alpha,
+    fmod,
+    amax,
+    torque,
+    mode,
+    phase_n,
+    att_n,
+    glob,
+    memo,
+    r,
+    tau,
+    mu,
+    cap,
+    h0,
+    h_align,
+    dH,
+    task,
+    payload,
+    w_energy,
+    max_steps,
+    stall_limit,
+    stroke,
+    cycle,
+    fscale,
+    att_scale,
+    obs,
+    rew,
+    rforce,
+    renergy,
+    force,
+    work,
+    moved,
+    term,
+    trunc,
+):
+    """One env step of every copy, serially (see :func:`m1_env_range`)."""
+    m1_env_range(
+        0,
+        H.shape[0],
+        actions,
+        H,
+        H0,
+        nmov,
+        t,
+        stall,
+        a,
+        status,
+        alpha,
+        fmod,
+        amax,
+        torque,
+        mode,
+        phase_n,
+        att_n,
+        glob,
+        memo,
+        r,
+        tau,
+        mu,
+        cap,
+        h0,
+        h_align,
+        dH,
+        task,
+        payload,
+        w_energy,
+        max_steps,
+        stall_limit,
+        stroke,
+        cycle,
+        fscale,
+        att_scale,
+        obs,
+        rew,
+        rforce,
+        renergy,
+        force,
+        work,
+        moved,
+        term,
+        trunc,
+    )
+
+
+@njit(cache=True, parallel=True)
+def m1_env_step_par(
+    actions,
+    H,
+    H0,
+    nmov,
+    t,
+    stall,
+    a,
+    status,
+    alpha,
+    fmod,
+    amax,
+    torque2,
+    mode2,
+    phase_n2,
+    att_n2,
+    glob2,
+    memo2,
+    r,
+    tau,
+    mu,
+    cap,
+    h0,
+    h_align,
+    dH,
+    task,
+    payload,
+    w_energy,
+    max_steps,
+    stall_limit,
+    stroke,
+    cycle,
+    fscale,
+    att_scale,
+    obs,
+    rew,
+    rforce,
+    renergy,
+    force,
+    work,
+    moved,
+    term,
+    trunc,
+):
+    """One env step of every copy, chunks of copies in parallel (prange).
+
+    Scratch arrays carry one row per chunk; every copy is advanced by :func:`m1_env_range`
+    exactly as in the serial :func:`m1_env_step` (copies are independent: same numbers).
+    """
+    nch = torque2.shape[0]
+    N = H.shape[0]
+    for ch in prange(nch):
+        lo = ch * N // nch
+        hi = (ch + 1) * N // nch
+        m1_env_range(
+            lo,
+            hi,
+            actions,
+            H,
+            H0,
+            nmov,
+            t,
+            stall,
+            a,
+            status,
+            alpha,
+            fmod,
+            amax,
+            torque2[ch],
+            mode2[ch],
+            phase_n2[ch],
+            att_n2[ch],
+            glob2[ch],
+            memo2[ch],
+            r,
+            tau,
+            mu,
+            cap,
+            h0,
+            h_align,
+            dH,
+            task,
+            payload,
+            w_energy,
+            max_steps,
+            stall_limit,
+            stroke,
+            cycle,
+            fscale,
+            att_scale,
+            obs,
+            rew,
+            rforce,
+            renergy,
+            force,
+            work,
+            moved,
+            term,
+            trunc,
+        )
+
+
+@njit(cache=True)
+def m3_env_range(
+    lo,
+    hi,
+    actions,
+    H,
+    H0,
+    nmov,
+    t,
+    stall,
+    att,
+    status,
+    alpha,
+    fmod,
+    torque,
+    mode,
+    phase_n,
+    att_n,
+    glob,
+    s,
+    c,
+    sb,
+    cb,
+    eff,
+    taus,
+    ang,
+    gmemo,
+    r,
+    tau,
+    mu,
+    cap,
+    k,
+    s_min,
+    dH,
+    task,
+    payload,
+    w_energy,
+    max_steps,
+    stall_limit,
+    stroke,
+    cycle,
+    fscale,
+    att_scale,
+    obs,
+    rew,
+    rforce,
+    renergy,
+    force,
+    work,
+    moved,
+    term,
+    trunc,
+):
+    """One env step of copies lo .. hi-1 of the pump (M-III column)."""
+    n = att.shape[1]
+    for e in range(lo, hi):
+        decode_action(actions[e], tau, torque, mode)
+        m3_reconnect(mode, status[e])
+        mv = True
+        if task == TASK_LIFT:
+            m3_geometry_memo(m3_top_h(H[e], r), r, k, s_min, s, c, sb, cb, ang, gmemo)
+            f0 = m3_wall_force(
+                status[e], eff, torque, taus, s, c, sb, cb, r, k, mu, cap, tau, fmod[e]
+            )
+            mv = f0 >= payload
+        W = 0.0
+        if mv:
+            nmov[e] += 1
+            H[e] = H0[e] + nmov[e] * dH
+        W = m3_update(
+            H[e],
+            r,
+            k,
+            s_min,
+            mode,
+            status[e],
+            alpha[e],
+            att[e],
+            s,
+            c,
+            sb,
+            cb,
+            eff,
+            torque,
+            mv,
+            ang,
+            gmemo,
+        )
+        F = m3_wall_force(status[e], eff, torque, taus, s, c, sb, cb, r, k, mu, cap, tau, fmod[e])
+        n_eng = 0
+        for i in range(n):
+            st = status[e, i]
+            n_eng += st == _ENG
+            phase_n[i] = 1.0 if st == _STUCK else alpha[e, i] / M3_ALPHA_MAX
+            att_n[i] = att[e, i] / att_scale
+        finish_step(
+            e,
+            F,
+            W,
+            mv,
+            n_eng,
+            False,
             H,
             t,
             stall,
@@ -668,6 +1202,8 @@ def m3_env_step(
     cb,
     eff,
     taus,
+    ang,
+    gmemo,
     r,
     tau,
     mu,
@@ -694,54 +1230,165 @@ def m3_env_step(
     term,
     trunc,
 ):
-    """One env step of every copy of the pump (M-III column)."""
-    n = att.shape[1]
-    for e in range(H.shape[0]):
-        decode_action(actions[e], tau, torque, mode)
-        m3_reconnect(mode, status[e])
-        mv = True
-        if task == TASK_LIFT:
-            m3_geometry(m3_top_h(H[e], r), r, k, s_min, s, c, sb, cb)
-            f0 = m3_wall_force(
-                status[e], eff, torque, taus, s, c, sb, cb, r, k, mu, cap, tau, fmod[e]
-            )
-            mv = f0 >= payload
-        W = 0.0
-        if mv:
-            nmov[e] += 1
-            H[e] = H0[e] + nmov[e] * dH
-        W = m3_update(
-            H[e], r, k, s_min, mode, status[e], alpha[e], att[e], s, c, sb, cb, eff, torque, mv
-        )
-        F = m3_wall_force(status[e], eff, torque, taus, s, c, sb, cb, r, k, mu, cap, tau, fmod[e])
-        n_eng = 0
-        for i in range(n):
-            st = status[e, i]
-            n_eng += st == _ENG
-            phase_n[i] = 1.0 if st == _STUCK else alpha[e, i] / M3_ALPHA_MAX
-            att_n[i] = att[e, i] / att_scale
-        finish_step(
-            e,
-            F,
-            W,
-            mv,
-            n_eng,
-            False,
+    """One env step of every copy, serially (see :func:`m3_env_range`)."""
+    m3_env_range(
+        0,
+        H.shape[0],
+        actions,
+        H,
+        H0,
+        nmov,
+        t,
+        stall,
+        att,
+        status,
+        alpha,
+        fmod,
+        torque,
+        mode,
+        phase_n,
+        att_n,
+        glob,
+        s,
+        c,
+        sb,
+        cb,
+        eff,
+        taus,
+        ang,
+        gmemo,
+        r,
+        tau,
+        mu,
+        cap,
+        k,
+        s_min,
+        dH,
+        task,
+        payload,
+        w_energy,
+        max_steps,
+        stall_limit,
+        stroke,
+        cycle,
+        fscale,
+        att_scale,
+        obs,
+        rew,
+        rforce,
+        renergy,
+        force,
+        work,
+        moved,
+        term,
+        trunc,
+    )
+
+
+@njit(cache=True, parallel=True)
+def m3_env_step_par(
+    actions,
+    H,
+    H0,
+    nmov,
+    t,
+    stall,
+    att,
+    status,
+    alpha,
+    fmod,
+    torque2,
+    mode2,
+    phase_n2,
+    att_n2,
+    glob2,
+    s2,
+    c2,
+    sb2,
+    cb2,
+    eff2,
+    taus2,
+    ang2,
+    gmemo2,
+    r,
+    tau,
+    mu,
+    cap,
+    k,
+    s_min,
+    dH,
+    task,
+    payload,
+    w_energy,
+    max_steps,
+    stall_limit,
+    stroke,
+    cycle,
+    fscale,
+    att_scale,
+    obs,
+    rew,
+    rforce,
+    renergy,
+    force,
+    work,
+    moved,
+    term,
+    trunc,
+):
+    """One env step of every copy, chunks of copies in parallel (prange).
+
+    Scratch arrays carry one row per chunk; every copy is advanced by :func:`m3_env_range`
+    exactly as in the serial :func:`m3_env_step` (copies are independent: same numbers).
+    """
+    nch = torque2.shape[0]
+    N = H.shape[0]
+    for ch in prange(nch):
+        lo = ch * N // nch
+        hi = (ch + 1) * N // nch
+        m3_env_range(
+            lo,
+            hi,
+            actions,
             H,
+            H0,
+            nmov,
             t,
             stall,
+            att,
+            status,
+            alpha,
+            fmod,
+            torque2[ch],
+            mode2[ch],
+            phase_n2[ch],
+            att_n2[ch],
+            glob2[ch],
+            s2[ch],
+            c2[ch],
+            sb2[ch],
+            cb2[ch],
+            eff2[ch],
+            taus2[ch],
+            ang2[ch],
+            gmemo2[ch],
+            r,
+            tau,
+            mu,
+            cap,
+            k,
+            s_min,
+            dH,
             task,
             payload,
             w_energy,
-            dH,
-            n,
-            tau,
-            r,
             max_steps,
             stall_limit,
             stroke,
             cycle,
             fscale,
+            att_scale,
+            obs,
             rew,
             rforce,
             renergy,
@@ -750,9 +1397,7 @@ def m3_env_step(
             moved,
             term,
             trunc,
-            glob,
         )
-        write_obs(obs[e], phase_n, att_n, fmod[e], status[e], fscale, glob)
 
 
 @njit(cache=True)
@@ -824,6 +1469,20 @@ def reset_envs(
         glob[4] = _clip1(payload / (n * fscale)) if task == TASK_LIFT else 0.0
         glob[5] = 0.0
         write_obs(obs[e], phase_n, att_n, fmod[e], status[e], fscale, glob)
+
+
+#: below this many copies env_step stays serial (thread start-up would cost more)
+PARALLEL_MIN_ENVS = 256
+
+
+def parallel_chunks(n_envs: int) -> int:
+    """Number of chunks of copies for the parallel env step: Numba's thread count for
+    ``n_envs >= PARALLEL_MIN_ENVS`` (1 = serial). Results do not depend on it."""
+    import numba
+
+    if n_envs < PARALLEL_MIN_ENVS:
+        return 1
+    return max(1, min(int(numba.get_num_threads()), n_envs))
 
 
 # --- scene parameters ------------------------------------------------------------------
@@ -934,6 +1593,21 @@ class AnalyticBackend(ActuatorBackend):
         self._sb, self._cb = np.zeros(n), np.zeros(n)
         self._eff = np.zeros(n, dtype=np.bool_)
         self._taus = np.zeros(n)
+        self._memo = new_memo()
+        self._scratch1 = (self._torque, self._mode, self._phase_n, self._att_n, self._glob)
+        self._ang = np.zeros(n)
+        self._gmemo = new_geometry_memo(n)
+        if self.kind == 1:
+            self._scratch1 += (self._memo,)
+        else:
+            self._scratch1 += (self._s, self._c, self._sb, self._cb, self._eff, self._taus)
+            self._scratch1 += (self._ang, self._gmemo)
+        # many copies: chunks of copies stepped in parallel, one scratch row per chunk
+        self._nch = parallel_chunks(N)
+        self._scratch2 = tuple(
+            np.ascontiguousarray(np.broadcast_to(x, (self._nch,) + x.shape)).copy()
+            for x in self._scratch1
+        )
         # interface controls (copy 0)
         self._ctl_torque = np.zeros(n)
         self._ctl_mode = np.zeros(n, dtype=np.int8)
@@ -1026,8 +1700,10 @@ class AnalyticBackend(ActuatorBackend):
         Results are left in ``obs``, ``rew``, ``rforce``, ``renergy``, ``force``, ``work``,
         ``moved``, ``term``, ``trunc`` (arrays of length n_envs).
         """
+        par = self._nch > 1
+        scr = self._scratch2 if par else self._scratch1
         if self.kind == 1:
-            m1_env_step(
+            (m1_env_step_par if par else m1_env_step)(
                 actions,
                 self.H,
                 self.H0,
@@ -1039,11 +1715,7 @@ class AnalyticBackend(ActuatorBackend):
                 self.alpha,
                 self.fmod,
                 self.amax,
-                self._torque,
-                self._mode,
-                self._phase_n,
-                self._att_n,
-                self._glob,
+                *scr,
                 self.r,
                 self.tau,
                 self.mu,
@@ -1071,7 +1743,7 @@ class AnalyticBackend(ActuatorBackend):
                 self.trunc,
             )
         else:
-            m3_env_step(
+            (m3_env_step_par if par else m3_env_step)(
                 actions,
                 self.H,
                 self.H0,
@@ -1082,17 +1754,7 @@ class AnalyticBackend(ActuatorBackend):
                 self.status,
                 self.alpha,
                 self.fmod,
-                self._torque,
-                self._mode,
-                self._phase_n,
-                self._att_n,
-                self._glob,
-                self._s,
-                self._c,
-                self._sb,
-                self._cb,
-                self._eff,
-                self._taus,
+                *scr,
                 self.r,
                 self.tau,
                 self.mu,
@@ -1146,15 +1808,17 @@ class AnalyticBackend(ActuatorBackend):
         a, st, al, fm = self.att[0], self.status[0], self.alpha[0], self.fmod[0]
         mv = True
         if self.kind == 1:
-            m1_reconnect(H, a, st, al, self.amax, md, self.r, self.h0, self.h_align)
+            m1_reconnect(H, a, st, al, self.amax, md, self.r, self.h0, self.h_align, self._memo)
             if payload is not None:
-                f0 = m1_forces(H, a, st, tq, self.r, self.tau, self.mu, self.cap, fm)
+                f0 = m1_forces(H, a, st, tq, self.r, self.tau, self.mu, self.cap, fm, self._memo)
                 mv = f0 >= payload
             W = 0.0
             if mv and dH > 0.0:
                 H = self._grid_advance(dH)
-                W = m1_move(H, a, st, al, self.amax, md, tq, self.r, self.h0, self.h_align)
-            F = m1_forces(H, a, st, tq, self.r, self.tau, self.mu, self.cap, fm)
+                W = m1_move(
+                    H, a, st, al, self.amax, md, tq, self.r, self.h0, self.h_align, self._memo
+                )
+            F = m1_forces(H, a, st, tq, self.r, self.tau, self.mu, self.cap, fm, self._memo)
         else:
             m3_reconnect(md, st)
             args = (self._s, self._c, self._sb, self._cb)
@@ -1177,7 +1841,20 @@ class AnalyticBackend(ActuatorBackend):
             if mv and dH > 0.0:
                 H = self._grid_advance(dH)
             W = m3_update(
-                H, self.r, K3, self.s_min, md, st, al, a, *args, self._eff, tq, mv and dH > 0.0
+                H,
+                self.r,
+                K3,
+                self.s_min,
+                md,
+                st,
+                al,
+                a,
+                *args,
+                self._eff,
+                tq,
+                mv and dH > 0.0,
+                self._ang,
+                self._gmemo,
             )
             F = m3_wall_force(
                 st, self._eff, tq, self._taus, *args, self.r, K3, self.mu, self.cap, self.tau, fm

@@ -15,20 +15,29 @@ import numpy as np
 
 
 def measure_curve(cfg, progress: bool = False) -> tuple[dict[str, np.ndarray], dict]:
-    """Run the config's loading program; return (columns, info).
+    """Run the config's loading program at ``cfg.fidelity``; return (columns, info).
 
     Columns (SI): ``dH_m``, ``lifting_N``, ``yield_N`` and ``dH_yield_m`` (NaN for the
     lifting-only program), the analytic values alongside (``analytic_lifting_N``,
     ``analytic_yield_N``, ``analytic_frictionless_N``; Eqs. (1)-(7), (16)), for the M-I
-    primitive ``h_m``, plus convergence flags and DEM steps per point. ``info`` holds the
+    primitive ``h_m``, plus convergence flags and DEM steps per point, and ``yield_wedged``
+    (1 where the compressed structure did not yield but stored the wall's work
+    elastically: wedged by friction, the rigid model's ``inf``). ``info`` holds the
     scene counts, dt (s), total steps and wall time (s).
     """
+    from ..fidelity.select import run_at_fidelity
     from ..scenes import build_scene
-    from .quasistatic import analytic_columns, run_program
+    from .quasistatic import analytic_columns
 
-    scene = build_scene(cfg)
+    fidelity = getattr(cfg, "fidelity", "elastic")
+    if fidelity == "rigid-frames":
+        from ..fidelity.rigid_frames import scene_from_config
+
+        scene = scene_from_config(cfg)
+    else:
+        scene = build_scene(cfg)
     t0 = time.perf_counter()
-    curve = run_program(cfg, progress=progress, scene=scene)
+    curve = run_at_fidelity(cfg, fidelity, progress=progress, scene=scene)
     wall = time.perf_counter() - t0
     a = curve.arrays()
     n = a["dH_m"].size
@@ -53,8 +62,10 @@ def measure_curve(cfg, progress: bool = False) -> tuple[dict[str, np.ndarray], d
     if "yield_steps" in a:
         cols["yield_converged"] = a["yield_converged"].astype(int)
         cols["yield_steps"] = a["yield_steps"]
+        cols["yield_wedged"] = a["yield_wedged"].astype(int)
     info = {
         **scene.summary(),
+        "fidelity": fidelity,
         "dt_s": curve.dt,
         "steps": curve.steps,
         "wall_s": wall,

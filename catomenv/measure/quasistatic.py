@@ -89,6 +89,7 @@ class Approach:
             speed=p.speed,
             creep_s0=p.creep_s0,
             creep_steps=p.creep_steps,
+            creep_profile=getattr(p, "creep_profile", "linear"),
             unbalanced_tol=p.unbalanced_tol,
             force_rtol=p.force_rtol,
             check_every=p.check_every,
@@ -106,6 +107,12 @@ class Point:
     steps: int
     converged: bool
     unbalanced: float
+    #: yield points only: the structure did not move, the wall's work went into the
+    #: contact springs (stored_fraction > WEDGED_FRACTION); the force is then elastic,
+    #: not a yield force (the rigid model's inf, Appendix A.1.2)
+    wedged: bool = False
+    #: elastic energy gained over the wall's work in this increment (-), NaN for lifting
+    stored_fraction: float = math.nan
 
 
 @dataclass
@@ -129,6 +136,7 @@ class ForceCurve:
             out["yield_N"] = np.array([p.force for p in self.yielding])
             out["yield_converged"] = np.array([p.converged for p in self.yielding])
             out["yield_steps"] = np.array([p.steps for p in self.yielding])
+            out["yield_wedged"] = np.array([p.wedged for p in self.yielding])
         return out
 
 
@@ -175,8 +183,16 @@ class QuasiStaticDriver:
         self._wall = scene.upper_ids
         self._wall_mask = np.zeros(b.n, dtype=bool)
         self._wall_mask[self._wall] = True
-        ks = float(np.median(b.ks_ratio * b.young * b.radius))
+        # the softest contact sets the slip length mu Fn / ks and the slowest ringing: with
+        # a stiffness contrast (dt from the stiffest body) both the creep length and its
+        # number of steps must follow it (equal to the median for uniform E)
+        kb = b.ks_ratio * b.young * b.radius
+        ks = float(np.min(kb[kb > 0])) if np.any(kb > 0) else 0.0
         self.s0 = scene.tau / (ks * scene.r) if ks > 0 else 0.0
+        rate = b.young * b.radius / b.mass  # ~ (contact frequency)^2 of each body, 1/s^2
+        self.contrast_steps = (
+            math.sqrt(float(rate.max()) / float(rate[b.dynamic].min())) if b.dynamic.any() else 1.0
+        )
         self.creep_factor = creep_factor(scene)
         # a kinematic upper body overlapping other kinematic bodies (pump device)? Without
         # DEMParams.skip_kinematic_pairs their contacts must be filtered out by hand.
@@ -258,7 +274,9 @@ class QuasiStaticDriver:
     @property
     def creep_steps(self) -> int:
         """Steps of the final approach (``creep_steps * sqrt(creep_factor)``)."""
-        return int(round(self.approach.creep_steps * math.sqrt(self.creep_factor)))
+        return int(
+            round(self.approach.creep_steps * math.sqrt(self.creep_factor) * self.contrast_steps)
+        )
 
     def wall_force(self) -> float:
         """Vertical force (N, + = pushing the wall up) exerted by dynamic bodies on the wall."""
@@ -408,12 +426,41 @@ class QuasiStaticDriver:
         s = 1.0 if dz >= 0 else -1.0
         creep = min(self.creep, abs(dz)) if dz != 0 else self.creep
         n0 = self.steps
+        if dz < 0:
+            f0, u0 = self.wall_force(), self.sim.elastic_energy()
         self.move(dz - s * creep if abs(dz) > creep else 0.0)
         self.relax(10.0 * a.unbalanced_tol, 10.0 * a.force_rtol)
         self.creep_move(s * creep, self.creep_steps)
         _, ok, ub = self.relax(a.unbalanced_tol, a.force_rtol)
         f = self.average()
-        return Point(self.dH, f, self.steps - n0, ok, ub)
+        if dz >= 0:
+            return Point(self.dH, f, self.steps - n0, ok, ub)
+        frac = stored_fraction(f0, f, -dz, u0, self.sim.elastic_energy())
+        return Point(self.dH, f, self.steps - n0, ok, ub, frac > WEDGED_FRACTION, frac)
+
+
+#: a yield increment that stores more than this fraction of the wall's work elastically
+#: is reported as wedged (see :func:`stored_fraction`): a yielding structure stores
+#: ~ (f1 - f0)/(k dz) (observed <= 3e-3 on M-I and the pump), a wedged one ~ 1 less what the
+#: damping takes from the ringing of the fast move (observed >= 0.59)
+WEDGED_FRACTION = 0.1
+
+
+def stored_fraction(f0: float, f1: float, dz: float, u0: float, u1: float) -> float:
+    """Elastic energy gained per unit of wall work over a compression dz > 0 (m), (-).
+
+    The wall's work is the trapezoid ``(f0 + f1)/2 dz`` (N, forces before and after). A
+    structure that yields (Appendix A.1.2) moves: its modules roll back against their
+    torques and slide, and the springs barely change (the fraction is ~ (f1 - f0)/(k dz)
+    << 1 once dz exceeds the static overlaps). A wedged one cannot move: all the work goes
+    into the springs, ``u1 - u0 = (f0 + f1)/2 dz`` for a linear spring, a fraction ~ 1.
+    The driver flags ``stored_fraction > WEDGED_FRACTION``. Returns 0 when the wall did no
+    positive work.
+    """
+    w = 0.5 * (f0 + f1) * dz
+    if not (w > 0.0):
+        return 0.0
+    return (u1 - u0) / w
 
 
 def creep_factor(scene: Scene) -> float:
