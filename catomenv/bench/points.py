@@ -9,7 +9,12 @@ the same points**:
   in [-0.98 r, 0.96 r] (one attachment), yield 1e-4 r below each lifting point (Yade's
   ``down_step``); rigid formula Eq. (16). Yade: ``mi_primitive(h_range=..., n_points=n)``.
 * ``square_4x1``: the 4x1 single-window square actuator (Sec. 2.3.1), mu = 0, lifting,
-  dH in [0.05 r, 3.3 r]; Eq. (1). Yade: ``square_4x1_points(dH_points=<our dH>)``.
+  dH in [0.05 r, 3.3 r]; Eq. (1); both frames rigid (kinematic), as Yade's default scene:
+  ours at ``fidelity = rigid-frames`` (:mod:`catomenv.fidelity.rigid_frames`). Yade:
+  ``square_4x1_points(dH_points=<our dH>)``.
+* ``square_4x1_elastic``: the same points on the elastic scene (frames held by their
+  strong bonds, only the two planes kinematic): ours at ``fidelity = elastic`` (the
+  config's), Yade ``square_4x1_points(dH_points=<our dH>, dynamic_frames=True)``.
 * ``pump_nz4``: a 4-module pump column (Sec. 2.3.2), mu = 0, lifting, dH in
   [0.05 r, 1.9 r]; Eq. (6). Our measuring device is a kinematic sphere of radius 1e4 r
   (flat to 1e-5 r across the column, as Yade's box; the default 50 r sphere tilts the
@@ -62,6 +67,21 @@ SCENES = {
         },  # fmt: skip
         "points": (24, 8),
         "approach": {},  # mu = 0: the smooth creep does not help (measured), linear kept
+        "fidelity": "rigid-frames",
+        "yade": {},
+    },
+    "square_4x1_elastic": {
+        "config": "square_4x1_single",
+        "overrides": {
+            "module.mu": 0.0,
+            "program.kind": "lifting",
+            "program.dH_start_r": 0.05,
+            "program.dH_end_r": 3.3,
+        },  # fmt: skip
+        "points": (24, 8),
+        "approach": {},
+        "fidelity": "elastic",
+        "yade": {"dynamic_frames": True},
     },
     "pump_nz4": {
         "config": "pump_nz4",
@@ -78,7 +98,7 @@ LADDER = ((1.0, 1.0), (2.0, 0.3), (4.0, 0.1))
 
 def add_arguments(p):
     p.add_argument("--scenes", default=",".join(SCENES), help="comma list of " + ",".join(SCENES))
-    p.add_argument("--quick", action="store_true", help="fewer points per scene (4, 8, 5)")
+    p.add_argument("--quick", action="store_true", help="fewer points per scene (4, 8, 8, 5)")
     p.add_argument("--no-yade", action="store_true", help="do not run Yade side by side")
     p.add_argument(
         "--legacy", action="store_true", help="also time the earlier settings (linear creep, ...)"
@@ -117,6 +137,10 @@ def _scene(name: str, cfg, legacy: bool):
                            r=sc.r, tau=cfg.actuation.tau, E=mo.E, mu=mo.mu,
                            ks_ratio=mo.ks_ratio, mass=mo.mass * cfg.dem.mass_scale,
                            device_radius_r=spec["device_radius_r"])  # fmt: skip
+    elif spec.get("fidelity") == "rigid-frames":
+        from ..fidelity.rigid_frames import scene_from_config
+
+        scene = scene_from_config(cfg)
     else:
         scene = build_scene(cfg)
     if legacy:
@@ -169,6 +193,8 @@ def run_ours(name: str, n: int, level: int = 0, legacy: bool = False) -> dict:
         "creep_steps": ap.creep_steps,
         "unbalanced_tol": ap.unbalanced_tol,
         "skip_kinematic_pairs": bool(scene.meta.get("skip_kinematic_pairs", False)),
+        "fidelity": SCENES[name].get("fidelity", "elastic"),
+        "n_bodies": int(scene.bodies.n),
         "dH_m": a["dH_m"].tolist(),
     }
     if "h_m" in an:
@@ -190,9 +216,10 @@ def run_yade(name: str, ours: dict) -> dict:
                                  n_points=int(h.size), h_range=(float(h[0]), float(h[-1])),
                                  down_step=cfg.program.back_r * cfg.scene.r)  # fmt: skip
         forces = 2 * len(res["points"])
-    elif name == "square_4x1":
+    elif name.startswith("square_4x1"):
         res = _yade.square_4x1_points(mu=mu, young=cfg.module.E, ks_ratio=cfg.module.ks_ratio,
-                                      dH_points=list(ours["dH_m"]))  # fmt: skip
+                                      dH_points=list(ours["dH_m"]),
+                                      **SCENES[name]["yade"])  # fmt: skip
         forces = len(res["points"])
     else:
         res = _yade.pump_column_points(Nz=4, mu=mu, young=cfg.module.E,
