@@ -60,6 +60,7 @@ from .state import STRONG, WEAK, Bodies, MaterialTable
 from .step import initial_bonds, run_steps
 from .stress import body_stress
 
+#: arrays the kernel writes, in the order of ``Simulation._checked_arrays``
 _WRITABLE = {
     "vel": np.float64,
     "angvel": np.float64,
@@ -280,7 +281,24 @@ class Simulation:
         self.n_rebuilds += 1
 
     def _coerce_writable(self):
+        """Make the kernel-written Bodies arrays C-contiguous with the kernel dtypes.
+
+        Checked once per array object: while ``Bodies`` still holds the very arrays that
+        passed the last check (the usual case: callers write into them in place), the
+        check is skipped (it cost ~8 us per :meth:`step` call, most of a small scene's
+        Python overhead).
+        """
         b = self.bodies
+        last = getattr(self, "_checked_arrays", None)
+        if (
+            last is not None
+            and b.vel is last[0]
+            and b.angvel is last[1]
+            and b.torque is last[2]
+            and b.force is last[3]
+            and b.reconnect is last[4]
+        ):
+            return
         n = b.n
         for name, dt in _WRITABLE.items():
             a = getattr(b, name)
@@ -290,6 +308,7 @@ class Simulation:
                 setattr(b, name, a)
             if a.shape != shape:
                 raise ConfigError(f"Bodies.{name} has shape {a.shape}, expected {shape}")
+        self._checked_arrays = (b.vel, b.angvel, b.torque, b.force, b.reconnect)
 
     # ------------------------------------------------------------------ stepping
     def step(self, n: int = 1) -> None:
