@@ -10,14 +10,17 @@ other catomenv tools; all the other keys are documented below and in ``docs/repr
     name: square_8x2_single          # free text, used for output names
     fidelity: elastic                # elastic | rigid-frames | analytic (catomenv.fidelity)
     scene:
-      kind: square                   # primitive_m1 | square | pump
+      kind: square                   # primitive_m1 | square | pump | primitive_m2 |
+                                     # primitive_m4 | primitive_m5 (M-III: pump, Nz = 2)
       r: 65.0e-6                     # module radius r, m (Sec. 4)
       Nz: 8                          # square: height in modules (without the two planes);
                                      # pump: number of active modules in the column
       Nx: 2                          # square: number of concentric layers (Sec. 2.3.1)
       window: single                 # square: single (1x1, p = 2) | double (1x2, p = 3)
       h_start_r: 0.0                 # primitive_m1: initial local h of Eq. (16), units of r,
-                                     # in [-1.0176, 0.9823]; pump: h of Eq. (7), in [-1, 1)
+                                     # in [-1.0176, 0.9823]; pump: h of Eq. (7), in [-1, 1);
+                                     # primitive_m2: as primitive_m1; primitive_m4: in
+                                     # [-2.1037, -0.1]; primitive_m5: 0
       column_below: 2                # primitive_m1/pump: fixed modules below the start
       column_above: 2                # primitive_m1/pump: fixed modules above (climbing room)
       planar: false                  # pump: block the out-of-plane DOFs of the actives
@@ -61,7 +64,15 @@ from typing import Any
 from .errors import ConfigError
 from .validation import check_choice, check_int, check_keys, check_real
 
-SCENE_KINDS = ("primitive_m1", "square", "pump")
+SCENE_KINDS = ("primitive_m1", "square", "pump", "primitive_m2", "primitive_m4", "primitive_m5")
+#: allowed scene.h_start_r (units of r) of the M-IV primitive: from the first attachment
+#: of A1 (alpha = -arcsin(1/2k), h = -2.1037 r) to -0.1 r (the mirror equilibrium is
+#: stable only for h < 0, catomenv.scenes.primitives)
+M4_H_START_R = (-2.1037, -0.1)
+#: M-I and M-II (same angles, Eq. (17)): one attachment, h in [-h0, 2r - h0)
+MI_H_START_R = (-1.0176, 0.9823)
+#: M-V: largest stroke dH_end_r (instantaneous mechanism, catomenv.scenes.primitives)
+M5_MAX_STROKE_R = 0.005
 WINDOWS = ("single", "double")
 PROGRAM_KINDS = ("lifting", "lifting_yield")
 #: fidelity levels of a measurement (catomenv.fidelity.FIDELITIES)
@@ -101,8 +112,12 @@ class SceneConfig:
         # M-I, k = 1: h in [-h0, 2r - h0) within one attachment (Appendix A.1, Eq. (2)).
         if self.kind == "pump":  # h of Eq. (7) in [-r, r)
             check_real("scene.h_start_r", self.h_start_r, -1.0, 1.0, hi_open=True)
+        elif self.kind == "primitive_m4":
+            check_real("scene.h_start_r", self.h_start_r, *M4_H_START_R)
+        elif self.kind == "primitive_m5":
+            check_real("scene.h_start_r", self.h_start_r, 0.0, 0.0)
         else:
-            check_real("scene.h_start_r", self.h_start_r, -1.0176, 0.9823)
+            check_real("scene.h_start_r", self.h_start_r, *MI_H_START_R)
         check_int("scene.column_below", self.column_below, 1, 64)
         check_int("scene.column_above", self.column_above, 1, 512)
         if not isinstance(self.planar, bool):
@@ -204,6 +219,15 @@ class Config:
 
     def __post_init__(self):
         check_choice("fidelity", self.fidelity, FIDELITIES)
+        # M-II, M-IV, M-V: the stroke stays inside one attachment (linkage reference,
+        # catomenv.linkage) and, for M-IV, where the mirror equilibrium is stable
+        sc, end = self.scene, self.program.dH_end_r
+        if sc.kind == "primitive_m2":
+            check_real("program.dH_end_r", end, None, MI_H_START_R[1] - sc.h_start_r)
+        elif sc.kind == "primitive_m4":
+            check_real("program.dH_end_r", end, None, M4_H_START_R[1] - sc.h_start_r)
+        elif sc.kind == "primitive_m5":
+            check_real("program.dH_end_r", end, None, M5_MAX_STROKE_R)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -29,6 +29,7 @@ program:
   speed: 0.05
   creep_s0: 2.5
   creep_steps: 3000
+  creep_profile: smooth  # final approach v ~ sin^2 (Yade's move profile); linear: constant speed
   unbalanced_tol: 1.0e-4
   force_rtol: 1.0e-4
   check_every: 100

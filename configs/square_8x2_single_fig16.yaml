@@ -26,6 +26,7 @@ program:
   speed: 0.05
   creep_s0: 10.0
   creep_steps: 3000
+  creep_profile: smooth  # final approach v ~ sin^2 (Yade's move profile); linear: constant speed
   unbalanced_tol: 1.0e-3
   force_rtol: 1.0e-3
   check_every: 200

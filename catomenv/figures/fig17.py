@@ -2,7 +2,8 @@
 
 ``configs/pump_nz10.yaml`` at E = 1, 10, 100 MPa (the paper does not print its three
 values), one elongation cycle, against Eqs. (6)-(7). The sawtooth teeth (force drops) are
-counted on the DEM and on the analytic curve sampled at the same points; a shorter column
+counted on the DEM and on the analytic curve sampled at the same points (points exactly
+at a breakpoint of the rigid model left out, :func:`near_breakpoints`); a shorter column
 (Nz = 4) shows that the number of teeth follows Nz.
 """
 
@@ -23,6 +24,21 @@ def count_teeth(f, drop=0.1) -> int:
     f = np.asarray(f, dtype=float)
     ok = np.isfinite(f[1:]) & np.isfinite(f[:-1])
     return int(np.sum(ok & (f[1:] < (1.0 - drop) * f[:-1])))
+
+
+def near_breakpoints(dH, r: float, Nz: int, tol: float, h_start: float = 0.0) -> np.ndarray:
+    """Mask of the elongations dH (m) whose local h (Eq. (7)) lies within tol (m) of a
+    breakpoint of Eqs. (25)-(30) inside the cycle (:func:`catomenv.analytic.pump_breakpoints`:
+    reattachments and sliding-direction flips). At a flip the sliding velocity is zero and
+    the rigid force jumps between its two one-sided limits: any force between them is an
+    equilibrium (static friction inside the cone), so a point sampled exactly there says
+    nothing about either branch (measured: -13.6 % at dH = 2r, h = 0, Nz = 4, while the
+    points 0.02 r either side are within 2e-4)."""
+    h = np.mod(np.asarray(dH, dtype=float) + h_start + r, 2.0 * r) - r
+    b = an.pump_breakpoints(r, Nz)
+    if b.size == 0:
+        return np.zeros(h.shape, dtype=bool)
+    return np.min(np.abs(h[:, None] - b[None, :]), axis=1) <= tol
 
 
 def run(out_dir, quick: bool = False) -> list[dict]:
@@ -54,14 +70,21 @@ def run(out_dir, quick: bool = False) -> list[dict]:
     for (lab, cfg, c), (_, info) in zip(runs, res):
         dv = np.abs(rel_dev(c["lifting_N"], c["analytic_lifting_N"]))
         eta = curve_efficiency(cfg, c)
+        # points exactly at a breakpoint are left out of the tooth count (both curves), and
+        # the deviation is also reported away from the jumps (> 0.02 r), where the rigid
+        # force is smooth
+        at = near_breakpoints(c["dH_m"], r, cfg.scene.Nz, 1e-3 * r, cfg.scene.h_start_r * r)
+        off = ~near_breakpoints(c["dH_m"], r, cfg.scene.Nz, 0.02 * r, cfg.scene.h_start_r * r)
         rows.append(
             {
                 "run": lab,
-                "teeth_dem": count_teeth(c["lifting_N"]),
-                "teeth_analytic_same_points": count_teeth(c["analytic_lifting_N"]),
+                "teeth_dem": count_teeth(c["lifting_N"][~at]),
+                "teeth_analytic_same_points": count_teeth(c["analytic_lifting_N"][~at]),
+                "points_at_breakpoints": int(at.sum()),
                 "jumps_analytic_exact": int(an.pump_breakpoints(r, cfg.scene.Nz).size),
                 "median_dev_pct": 100 * float(np.nanmedian(dv)),
                 "max_dev_pct": 100 * float(np.nanmax(dv)),
+                "max_dev_pct_off_jumps": 100 * float(np.nanmax(dv[off])),
                 "eta_dem": eta["eta_dem"],
                 "eta_analytic": eta["eta_analytic"],
                 "wall_s": info["wall_s"],

@@ -547,12 +547,30 @@ def analytic_columns(cfg, dH: np.ndarray, dH_yield: np.ndarray | None = None) ->
 
     Keys: ``analytic_lifting_N``, ``analytic_frictionless_N``, and with ``dH_yield``
     ``analytic_yield_N``; for the M-I primitive also ``h_m`` (local h of Eq. (16), m) and
-    ``h_yield_m``.
+    ``h_yield_m``. For the primitives M-II, M-IV, M-V (``primitive_m2/m4/m5``) the
+    frictionless force is the rigid planar linkage's (virtual work,
+    :func:`catomenv.scenes.primitives.primitive_reference`) at ``h = h_start + dH``; the
+    lifting and yield columns equal it at mu = 0 and are NaN with friction (the paper's
+    rigid formulas cover only M-I and M-III).
     """
     from .. import analytic as an
     from ..scenes import mi_local_h
 
     sc, mu, tau, r = cfg.scene, cfg.module.mu, cfg.actuation.tau, cfg.scene.r
+    if sc.kind in ("primitive_m2", "primitive_m4", "primitive_m5"):
+        from ..scenes.primitives import primitive_reference
+
+        def ref(d):
+            return primitive_reference(sc.kind, sc.h_start_r * r + np.asarray(d, float), r, tau)
+
+        f0 = ref(dH)
+        out = {
+            "analytic_lifting_N": f0 if mu == 0.0 else np.full(f0.shape, np.nan),
+            "analytic_frictionless_N": f0,
+        }
+        if dH_yield is not None:
+            out["analytic_yield_N"] = ref(dH_yield) if mu == 0.0 else np.full(f0.shape, np.nan)
+        return out
 
     def force(d, m, eps):
         d = np.asarray(d, dtype=float)

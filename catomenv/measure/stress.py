@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..validation import check_real
+
 
 def sigma_zz(driver) -> np.ndarray:
     """(N,) Pa: sigma_zz of every body of a :class:`QuasiStaticDriver`'s simulation.
@@ -42,19 +44,32 @@ def plot_map(ax, pos, values, active_mask, r, vmax=None, title=""):
     return sc
 
 
-def stress_maps(cfg, dH_list, section=None):
+#: largest lifting increment (units of r) on the way to a stress-map elongation
+MAX_INCREMENT_R = 0.1
+
+
+def stress_maps(cfg, dH_list, section=None, max_increment_r: float = MAX_INCREMENT_R):
     """Relax the config's scene at each elongation of dH_list (m, increasing); return a list
-    of (dH, sigma_zz (N,), positions (N,3)) and the scene. Uses the lifting increment."""
+    of (dH, sigma_zz (N,), positions (N,3)) and the scene.
+
+    Each elongation is reached by lifting increments (Sec. 4.1, Fig. 7 A-D) of at most
+    ``max_increment_r * r``: one big increment leaves a path-dependent, partly
+    friction-locked state (pump Nz = 10, mu = 0.04, 0 -> r/2 in one increment: lifting
+    force +29 % off Eq. (6); in increments of 0.02-0.25 r: within 2e-4).
+    """
     from .quasistatic import driver_from_config
 
+    max_increment_r = check_real("max_increment_r", max_increment_r, 0.0, 2.0, lo_open=True)
     drv = driver_from_config(cfg)
     a = drv.approach
+    step = max_increment_r * cfg.scene.r
     drv.relax(10 * a.unbalanced_tol, 10 * a.force_rtol)
     out = []
     for d in dH_list:
         dz = d - drv.dH
         if dz > 0:
-            drv.increment(dz)
+            while d - drv.dH > 1e-9 * step:
+                drv.increment(min(step, d - drv.dH))
         else:
             drv.relax(a.unbalanced_tol, a.force_rtol)
         out.append((drv.dH, sigma_zz(drv), drv.sim.bodies.pos.copy()))

@@ -18,6 +18,11 @@ device (Fig. 6); lengths in m, k = sqrt(3)/2:
 * Device: a kinematic sphere of radius ``device_radius_r * r`` on the axis, touching the
   top module from above; with a large radius its contact normal stays within
   ``x_top/(R_d + r)`` of vertical, i.e. it acts as the flat bounding wall of Eq. (26).
+  Default 1e4 r (0.65 m): the tilt costs 0.004 % of the force near h = r against 0.46 % at
+  50 r and 0.025 % at 1e3 r (measured on the 4-module column, docs/reproduction.md); the
+  position round-off at that size is ~1e-16 m, < 1e-6 of the contact overlaps. Its contact
+  stiffness is kn = 2 E1 R1 E2 R2 / (E1 R1 + E2 R2) -> 2 E r (a plane of the same
+  material), where Yade's box uses E r.
   Its reaction is the measured force. The kinematic walls may overlap it; contacts
   between two kinematic bodies do not act on anything dynamic and the measurement sums
   only the forces exerted by dynamic bodies (see :mod:`catomenv.measure.quasistatic`).
@@ -51,7 +56,7 @@ def build_pump(
     column_below: int = 1,
     column_above: int = 2,
     planar: bool = False,
-    device_radius_r: float = 50.0,
+    device_radius_r: float = 1e4,
     name: str | None = None,
 ) -> Scene:
     """Build a one-column pump of Nz active modules (see the module docstring).

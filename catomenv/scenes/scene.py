@@ -16,7 +16,8 @@ class Scene:
     Attributes
     ----------
     name, kind : str
-        Scene name and builder kind (``primitive_m1``, ``square``, ``pump``).
+        Scene name and builder kind (``primitive_m1``, ``square``, ``pump``,
+        ``primitive_m2``, ``primitive_m4``, ``primitive_m5``).
     bodies : Bodies
         All spheres (SI). Walls are kinematic (``dynamic=False``).
     materials : MaterialTable
