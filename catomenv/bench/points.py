@@ -29,9 +29,11 @@ value, are left out). "At the same accuracy": if ours is looser than Yade's on e
 force, our program is tightened (``LADDER``: slower final approach, tighter equilibrium
 tolerances) and re-measured, up to ``len(LADDER)`` levels; the ratio uses the first level
 as accurate as Yade (else the most accurate level, and ``accuracy_matched`` is False).
-Our program: the scene's config with the overrides below, the smooth final approach
-(``Approach.creep_profile``; M-I and pump) and ``DEMParams.skip_kinematic_pairs`` (the
-scenes' choice).
+Our program: the scene's config with the overrides below, the final approach of
+``SCENES[name]["approach"]`` (``Approach.creep_profile``: smooth for M-I, with 1000 steps,
+and the pump, as their configs; constant speed for the frictionless square, where the smooth
+one is no more accurate and slower) and ``DEMParams.skip_kinematic_pairs`` (the scenes'
+choice).
 ``--legacy`` also times the settings before that change (linear creep, all kinematic
 pairs, 50 r device) on the same points. Writes ``<out>/bench.json``.
 """
@@ -66,7 +68,8 @@ SCENES = {
             "program.dH_end_r": 3.3,
         },  # fmt: skip
         "points": (24, 8),
-        "approach": {},  # mu = 0: the smooth creep does not help (measured), linear kept
+        # mu = 0: the smooth creep (the config's) is no more accurate here and slower (measured)
+        "approach": {"creep_profile": "linear"},
         "fidelity": "rigid-frames",
         "yade": {},
     },
@@ -79,7 +82,7 @@ SCENES = {
             "program.dH_end_r": 3.3,
         },  # fmt: skip
         "points": (24, 8),
-        "approach": {},
+        "approach": {"creep_profile": "linear"},
         "fidelity": "elastic",
         "yade": {"dynamic_frames": True},
     },
@@ -166,7 +169,9 @@ def run_ours(name: str, n: int, level: int = 0, legacy: bool = False) -> dict:
     scene = _scene(name, cfg, legacy)
     ap = Approach.from_program(cfg.program)
     k_steps, k_tol = LADDER[level]
-    if not legacy:
+    if legacy:  # the settings before the smooth approach: constant speed, 3000 steps
+        ap = dataclasses.replace(ap, creep_profile="linear")
+    else:
         ap = dataclasses.replace(ap, **SCENES[name]["approach"])
     ap = dataclasses.replace(ap, creep_steps=int(round(ap.creep_steps * k_steps)),
                              unbalanced_tol=ap.unbalanced_tol * k_tol,
