@@ -98,7 +98,7 @@ def run(args) -> int:
     cols, info = measure_curve(cfg, progress=not args.no_progress)
     write_csv(out / "force.csv", cols)
     plot_curve(out / "force.png", cols, f"{cfg.name}: E = {cfg.module.E / 1e6:g} MPa, "
-               f"mu = {cfg.module.mu:g}", cfg.scene.r)  # fmt: skip
+               f"mu = {cfg.module.mu:g}", cfg.scene.r, cfg.scene.kind)  # fmt: skip
     info.update(deviation_summary(cols))
     if chosen is not None:
         info["tolerance"] = float(args.tolerance)

@@ -97,8 +97,20 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
     return {k: np.array([float(r[i]) for r in data]) for i, k in enumerate(keys)}
 
 
-def plot_curve(path: str | Path, cols: dict, title: str, r: float) -> None:
-    """force.png: measured lifting/yield forces with the analytic curves overlaid (uN vs dH/r)."""
+#: the rigid reference of each scene kind, as named in plots
+REFERENCE_LABEL = {
+    "primitive_m1": "Eq. (16)",
+    "square": "Eqs. (1)-(5)",
+    "pump": "Eqs. (6)-(7), (25)",
+    "primitive_m2": "rigid linkage",
+    "primitive_m4": "rigid linkage",
+    "primitive_m5": "rigid linkage",
+}
+
+
+def plot_curve(path: str | Path, cols: dict, title: str, r: float, kind: str = "") -> None:
+    """force.png: measured lifting/yield forces (uN) against dH/r with the rigid reference of
+    the scene ``kind`` overlaid (:data:`REFERENCE_LABEL`; "analytic" if unknown)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -106,11 +118,12 @@ def plot_curve(path: str | Path, cols: dict, title: str, r: float) -> None:
 
     fig, ax = plt.subplots(figsize=(7, 4.2))
     x = cols["dH_m"] / r
-    ax.plot(x, cols["analytic_lifting_N"] * 1e6, "b-", lw=1.2, label="analytic lifting (Eq. 16)")
+    ref = REFERENCE_LABEL.get(kind, "analytic")
+    ax.plot(x, cols["analytic_lifting_N"] * 1e6, "b-", lw=1.2, label=f"{ref}, lifting")
     if np.isfinite(cols["analytic_yield_N"]).any():
         ay = np.where(np.isfinite(cols["analytic_yield_N"]), cols["analytic_yield_N"], np.nan)
-        ax.plot(cols["dH_yield_m"] / r, ay * 1e6, "m-", lw=1.2, label="analytic yield")
-    ax.plot(x, cols["analytic_frictionless_N"] * 1e6, "k-", lw=0.8, label="analytic, mu = 0")
+        ax.plot(cols["dH_yield_m"] / r, ay * 1e6, "m-", lw=1.2, label=f"{ref}, yield")
+    ax.plot(x, cols["analytic_frictionless_N"] * 1e6, "k-", lw=0.8, label=f"{ref}, mu = 0")
     ax.plot(x, cols["lifting_N"] * 1e6, "b.--", ms=4, label="DEM lifting")
     if np.isfinite(cols["yield_N"]).any():
         ax.plot(cols["dH_yield_m"] / r, cols["yield_N"] * 1e6, "m.--", ms=4, label="DEM yield")
@@ -128,4 +141,4 @@ def plot_curve(path: str | Path, cols: dict, title: str, r: float) -> None:
     plt.close(fig)
 
 
-__all__ = ["measure_curve", "write_csv", "read_csv", "plot_curve"]
+__all__ = ["measure_curve", "write_csv", "read_csv", "plot_curve", "REFERENCE_LABEL"]
