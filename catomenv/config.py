@@ -50,6 +50,9 @@ other catomenv tools; all the other keys are documented below and in ``docs/repr
       check_every: 100               # DEM steps between equilibrium checks
       max_relax_steps: 200000        # give up relaxing after this many steps (then flagged)
       average_steps: 100             # steps over which the wall force is averaged (C-D)
+      deactivation: release          # a module past the end of its line: release (torque 0,
+                                     # bonds broken, a free sphere) | remove (taken out of
+                                     # the contacts, as Eq. (1) assumes)
 
 See :mod:`catomenv.measure.quasistatic` for why the final approach is slow.
 """
@@ -75,6 +78,8 @@ MI_H_START_R = (-1.0176, 0.9823)
 M5_MAX_STROKE_R = 0.005
 WINDOWS = ("single", "double")
 PROGRAM_KINDS = ("lifting", "lifting_yield")
+#: what becomes of an active module past the end of its rolling line (measure.quasistatic)
+DEACTIVATIONS = ("release", "remove")
 #: fidelity levels of a measurement (catomenv.fidelity.FIDELITIES)
 FIDELITIES = ("elastic", "rigid-frames", "analytic")
 
@@ -187,6 +192,7 @@ class ProgramConfig:
     check_every: int = 100
     max_relax_steps: int = 200000
     average_steps: int = 100
+    deactivation: str = "release"
 
     def __post_init__(self):
         check_choice("program.kind", self.kind, PROGRAM_KINDS)
@@ -203,6 +209,7 @@ class ProgramConfig:
         check_int("program.check_every", self.check_every, 1, 10**7)
         check_int("program.max_relax_steps", self.max_relax_steps, 1, 10**9)
         check_int("program.average_steps", self.average_steps, 1, 10**7)
+        check_choice("program.deactivation", self.deactivation, DEACTIVATIONS)
 
 
 @dataclass(frozen=True)

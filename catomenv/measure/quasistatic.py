@@ -61,6 +61,8 @@ from ..validation import check_choice, check_int
 
 #: final-approach velocity profiles of :class:`Approach` (see :meth:`QuasiStaticDriver.creep_move`)
 CREEP_PROFILES = ("linear", "smooth")
+#: fates of a deactivated module (see :meth:`QuasiStaticDriver.check_deactivation`)
+DEACTIVATIONS = ("release", "remove")
 
 
 @dataclass(frozen=True)
@@ -78,9 +80,11 @@ class Approach:
     average_samples: int = 10  # force samples in the average
     creep_profile: str = "linear"  # final approach: "linear" (constant speed) or "smooth"
     creep_chunk: int = 50  # steps per piecewise-constant velocity of the smooth profile
+    deactivation: str = "release"  # a module past the end of its line: "release" | "remove"
 
     def __post_init__(self):
         check_choice("Approach.creep_profile", self.creep_profile, CREEP_PROFILES)
+        check_choice("Approach.deactivation", self.deactivation, DEACTIVATIONS)
         check_int("Approach.creep_chunk", self.creep_chunk, 1, 10**6)
 
     @classmethod
@@ -95,6 +99,7 @@ class Approach:
             check_every=p.check_every,
             max_relax_steps=p.max_relax_steps,
             average_steps=p.average_steps,
+            deactivation=getattr(p, "deactivation", "release"),
         )
 
 
@@ -202,6 +207,7 @@ class QuasiStaticDriver:
         self._act_of = np.full(b.n, -1, dtype=np.int64)
         self._act_of[scene.active_ids] = np.arange(scene.n_active)
         self.released = np.zeros(scene.n_active, dtype=bool)
+        self.removed = np.zeros(scene.bodies.n, dtype=bool)  # bodies taken out (deactivation)
         self.align_margin = math.radians(0.25)
         self._wall_checked = False
 
@@ -237,7 +243,18 @@ class QuasiStaticDriver:
         return alpha, first
 
     def check_deactivation(self) -> int:
-        """Release modules past the end of their rolling line at alignment; return how many."""
+        """Deactivate modules past the end of their rolling line at alignment (Sec. 3.1.1,
+        Fig. 4(e)); return how many.
+
+        ``approach.deactivation = "release"``: torque 0 and bonds broken (RELEASE); the
+        module stays in the scene as a free sphere between the frames. ``"remove"``: also
+        taken out of the mechanics (kinematic, at rest, radius 0: no contact can carry a
+        force, kn = 2 E1 R1 E2 R2 / (E1 R1 + E2 R2) = 0), which is what Eq. (1) assumes of a
+        deactivated module. Measured on Fig. 8 (8x2, mu = 0.2, 200 MPa): after the first
+        deactivation (dH > 3.5 r) the median lifting deviation from Eq. (1) is 4.4 % with
+        release and 0.2 % with remove: the free spheres, squeezed between the sliding
+        layers, are the scatter of docs/reproduction.md.
+        """
         sc = self.scene
         if self.released.all():
             return 0
@@ -263,7 +280,18 @@ class QuasiStaticDriver:
             ids = sc.active_ids[new]
             self.sim.bodies.reconnect[ids] = RECONNECT_RELEASE
             self.sim.set_torque(ids, (0.0, 0.0, 0.0))
+            if self.approach.deactivation == "remove":
+                self._remove(ids)
         return int(new.sum())
+
+    def _remove(self, ids: np.ndarray) -> None:
+        """Take bodies out of the mechanics in place: kinematic, at rest, radius 0."""
+        b = self.sim.bodies
+        b.dynamic[ids] = False
+        b.vel[ids] = 0.0
+        b.angvel[ids] = 0.0
+        b.radius[ids] = 0.0
+        self.removed[ids] = True
 
     # ------------------------------------------------------------------ primitives
     @property

@@ -16,7 +16,9 @@ def body_stress(radius, CI, CF, nc):
 
     f_c is the contact force on body b and l_c the branch vector from its centre to the
     contact point, (R1 - un/2) n for body 1 and -(R2 - un/2) n for body 2. Compression is
-    negative (Yade's sign). Moments do not contribute (as in Yade).
+    negative (Yade's sign). Moments do not contribute (as in Yade). A body of radius 0 (a
+    module taken out of the mechanics, :meth:`catomenv.measure.quasistatic.QuasiStaticDriver.
+    check_deactivation`) carries no force and gets sigma = 0.
     """
     n = radius.shape[0]
     s = np.zeros((n, 3, 3))
@@ -37,6 +39,8 @@ def body_stress(radius, CI, CF, nc):
                 s[j, p, q] -= a2 * f[p] * nv[q]
     for b in range(n):
         v = 4.0 / 3.0 * math.pi * radius[b] ** 3
+        if v == 0.0:
+            continue
         for p in range(3):
             for q in range(3):
                 s[b, p, q] /= v

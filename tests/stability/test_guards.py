@@ -63,6 +63,7 @@ BAD_FIELDS = {
     ("program", "max_relax_steps"): [0],
     ("program", "average_steps"): [0],
     ("program", "creep_profile"): ["cubic", 1],
+    ("program", "deactivation"): ["delete", 0],
 }
 SECTIONS = {
     "scene": SceneConfig,
