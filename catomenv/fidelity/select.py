@@ -113,6 +113,11 @@ def config_for_tolerance(cfg, tolerance: float, table: str | Path | list | None 
     return (cfg.with_overrides(ov) if ov else cfg), row["level"], row
 
 
+#: scene kinds whose rigid reference is frictionless only (M-II, M-IV, M-V: the paper gives
+#: formulas with friction only for M-I and M-III)
+FRICTIONLESS_ONLY = ("primitive_m2", "primitive_m4", "primitive_m5")
+
+
 def run_at_fidelity(cfg, fidelity: str = "elastic", progress: bool = False, scene=None):
     """The config's loading program (Sec. 4.1, Fig. 7) at ``fidelity``; a ForceCurve (SI).
 
@@ -137,6 +142,14 @@ def run_at_fidelity(cfg, fidelity: str = "elastic", progress: bool = False, scen
     from ..measure.quasistatic import ForceCurve, Point, analytic_columns
 
     p, r = cfg.program, cfg.scene.r
+    if cfg.module.mu > 0 and cfg.scene.kind in FRICTIONLESS_ONLY:
+        from ..errors import ConfigError
+
+        raise ConfigError(
+            f"fidelity = analytic: scene.kind = {cfg.scene.kind!r} has only a frictionless "
+            f"rigid reference (catomenv.linkage), so module.mu must be 0, got {cfg.module.mu:g}; "
+            "use fidelity elastic or rigid-frames for friction"
+        )
     dH = np.linspace(p.dH_start_r * r, p.dH_end_r * r, p.n_points)
     dHy = dH - p.back_r * r if p.kind == "lifting_yield" else None
     an = analytic_columns(cfg, dH, dHy)

@@ -114,3 +114,16 @@ def test_bench_accuracy_replot_writes_table_and_png(tmp_path):
     # analytic (fastest) and elastic/default (most accurate non-reference) are on the front
     assert md.count("| **yes** |") == sum(mask) and "| analytic | default |" in md
     assert (out / "speed-vs-error.png").stat().st_size > 5000
+
+
+def test_analytic_fidelity_refuses_friction_where_the_reference_is_frictionless():
+    from catomenv.config import configs_dir, load_config
+    from catomenv.fidelity.select import FRICTIONLESS_ONLY, run_at_fidelity
+
+    for kind in FRICTIONLESS_ONLY:
+        cfg = load_config(configs_dir() / f"primitive_{kind[-2:]}.yaml")
+        assert cfg.scene.kind == kind
+        f = np.array([p.force for p in run_at_fidelity(cfg, "analytic").lifting])
+        assert np.all(np.isfinite(f)) and np.all(f > 0)  # mu = 0: the linkage force
+        with pytest.raises(ConfigError, match="module.mu must be 0"):
+            run_at_fidelity(cfg.with_overrides({"module.mu": 0.1}), "analytic")
