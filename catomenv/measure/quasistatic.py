@@ -574,8 +574,9 @@ def analytic_columns(cfg, dH: np.ndarray, dH_yield: np.ndarray | None = None) ->
     """Rigid-model forces (N) alongside a measured curve: Eqs. (1)-(5), (6)-(7), (16).
 
     Keys: ``analytic_lifting_N``, ``analytic_frictionless_N``, and with ``dH_yield``
-    ``analytic_yield_N``; for the M-I primitive also ``h_m`` (local h of Eq. (16), m) and
-    ``h_yield_m``. For the primitives M-II, M-IV, M-V (``primitive_m2/m4/m5``) the
+    ``analytic_yield_N``; also ``h_m`` and ``h_yield_m`` (m), the local displacement: M-I,
+    the h of Eq. (16); pump (M-III), the top module's h of Eq. (7); M-II, M-IV, M-V, the
+    linkage's h. For the primitives M-II, M-IV, M-V (``primitive_m2/m4/m5``) the
     frictionless force is the rigid planar linkage's (virtual work,
     :func:`catomenv.scenes.primitives.primitive_reference`) at ``h = h_start + dH``; the
     lifting and yield columns equal it at mu = 0 and are NaN with friction (the paper's
@@ -595,9 +596,12 @@ def analytic_columns(cfg, dH: np.ndarray, dH_yield: np.ndarray | None = None) ->
         out = {
             "analytic_lifting_N": f0 if mu == 0.0 else np.full(f0.shape, np.nan),
             "analytic_frictionless_N": f0,
+            # local displacement of the moved frame (the linkage's h, one attachment)
+            "h_m": sc.h_start_r * r + np.asarray(dH, dtype=float),
         }
         if dH_yield is not None:
             out["analytic_yield_N"] = ref(dH_yield) if mu == 0.0 else np.full(f0.shape, np.nan)
+            out["h_yield_m"] = sc.h_start_r * r + np.asarray(dH_yield, dtype=float)
         return out
 
     def force(d, m, eps):
@@ -621,4 +625,9 @@ def analytic_columns(cfg, dH: np.ndarray, dH_yield: np.ndarray | None = None) ->
         out["h_m"] = mi_local_h(sc.h_start_r * r + np.asarray(dH), r)
         if dH_yield is not None:
             out["h_yield_m"] = mi_local_h(sc.h_start_r * r + np.asarray(dH_yield), r)
+    elif sc.kind == "pump":  # Eq. (7), as in force() above
+        out["h_m"] = an.pump_h(np.maximum(np.asarray(dH, float), 0.0) + sc.h_start_r * r, r)
+        if dH_yield is not None:
+            d = np.maximum(np.asarray(dH_yield, float), 0.0) + sc.h_start_r * r
+            out["h_yield_m"] = an.pump_h(d, r)
     return out
