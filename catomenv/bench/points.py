@@ -51,7 +51,20 @@ TITLE = "Time per quasi-static point, ours and Yade's: M-I primitive, 4x1 square
 
 R = 65e-6  # m, the configs' module radius (the Yade scripts' default)
 
-#: scene -> config name, config overrides, points (full, --quick), our final approach
+_SQUARE_4X1 = {
+    "config": "square_4x1_single",
+    "overrides": {
+        "module.mu": 0.0,
+        "program.kind": "lifting",
+        "program.dH_start_r": 0.05,
+        "program.dH_end_r": 3.3,
+    },  # fmt: skip
+    "points": (24, 8),
+    "approach": {"creep_profile": "linear"},
+}
+
+#: scene -> config name, config overrides, points (full, --quick), our final approach,
+#: fidelity of ours and Yade's script options
 SCENES = {
     "primitive_m1": {
         "config": "primitive_m1",
@@ -59,33 +72,10 @@ SCENES = {
         "points": (12, 4),
         "approach": {"creep_profile": "smooth", "creep_steps": 1000},
     },
-    "square_4x1": {
-        "config": "square_4x1_single",
-        "overrides": {
-            "module.mu": 0.0,
-            "program.kind": "lifting",
-            "program.dH_start_r": 0.05,
-            "program.dH_end_r": 3.3,
-        },  # fmt: skip
-        "points": (24, 8),
-        # mu = 0: the smooth creep (the config's) is no more accurate here and slower (measured)
-        "approach": {"creep_profile": "linear"},
-        "fidelity": "rigid-frames",
-        "yade": {},
-    },
-    "square_4x1_elastic": {
-        "config": "square_4x1_single",
-        "overrides": {
-            "module.mu": 0.0,
-            "program.kind": "lifting",
-            "program.dH_start_r": 0.05,
-            "program.dH_end_r": 3.3,
-        },  # fmt: skip
-        "points": (24, 8),
-        "approach": {"creep_profile": "linear"},
-        "fidelity": "elastic",
-        "yade": {"dynamic_frames": True},
-    },
+    # the same 24 points on both square scenes; mu = 0: the smooth creep (the config's) is
+    # no more accurate here and slower (measured), so the constant-speed creep is used
+    "square_4x1": {**_SQUARE_4X1, "fidelity": "rigid-frames", "yade": {}},
+    "square_4x1_elastic": {**_SQUARE_4X1, "fidelity": "elastic", "yade": {"dynamic_frames": True}},
     "pump_nz4": {
         "config": "pump_nz4",
         "overrides": {"module.mu": 0.0, "program.dH_start_r": 0.05, "program.dH_end_r": 1.9},
