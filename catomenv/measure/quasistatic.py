@@ -56,6 +56,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..physics import RECONNECT_RELEASE, WEAK, DEMParams, Simulation
+from ..physics.observe import any_within
 from ..scenes.scene import Scene
 from ..validation import check_choice, check_int
 
@@ -259,10 +260,8 @@ class QuasiStaticDriver:
         if self.released.all():
             return 0
         # cheap pre-check: is any module next to the end of its rolling line?
-        pos = self.sim.bodies.pos
-        ends = sc.line_end[:, 0]
-        near = np.linalg.norm(pos[sc.active_ids] - pos[ends], axis=1) < 2.2 * sc.r * 1.2
-        if not near[~self.released].any():
+        if not any_within(self.sim.bodies.pos, sc.active_ids, sc.line_end[:, 0], self.released,
+                          2.2 * sc.r * 1.2):  # fmt: skip
             return 0
         c = self.sim.contacts()
         alpha, partner = self.rolling_angles(c)
@@ -310,7 +309,7 @@ class QuasiStaticDriver:
         """Vertical force (N, + = pushing the wall up) exerted by dynamic bodies on the wall."""
         sim = self.sim
         if not self._filter:
-            return float(sim.reaction_force(self.scene.upper_group)[2])
+            return sim.reaction_force_z(self.scene.upper_group)
         c = sim.contacts()
         dyn = sim.bodies.dynamic
         f = c["fn"][:, None] * c["normal"] + c["fs"]  # force on body j

@@ -55,6 +55,7 @@ from .layout import (
     S_REBUILD,
     S_REFSET,
 )
+from .observe import group_reaction_z, unbalanced_ratio
 from .params import DEMParams, critical_dt, rotational_dt
 from .state import STRONG, WEAK, Bodies, MaterialTable
 from .step import initial_bonds, run_steps
@@ -453,6 +454,11 @@ class Simulation:
         sel = (b.group == int(group)) & ~b.dynamic
         return self._fc[sel].sum(axis=0)
 
+    def reaction_force_z(self, group: int) -> float:
+        """Vertical component (N) of :meth:`reaction_force` (one kernel call, no temporaries)."""
+        b = self.bodies
+        return float(group_reaction_z(self._fc, b.group, b.dynamic, int(group)))
+
     def reaction_forces(self) -> dict[int, np.ndarray]:
         """{group: (3,) N} for every group that has kinematic bodies."""
         b = self.bodies
@@ -465,20 +471,8 @@ class Simulation:
         """Yade's unbalancedForce: mean |F_contact + F_ext| over dynamic bodies divided by the
         mean |Fn n + Fs| over live contacts (0 if there are no forces at all)."""
         b = self.bodies
-        dyn = b.dynamic
-        res = np.linalg.norm(self._fc[dyn] + b.force[dyn], axis=1)
-        num = float(res.mean()) if res.size else 0.0
-        k = self._live()
-        if k.size == 0:
-            return 0.0 if num == 0.0 else float("inf")
-        rows = self._CF[k]  # one gather instead of building contacts() (3x faster)
-        f = np.linalg.norm(
-            rows[:, CF_FN, None] * rows[:, CF_NP : CF_NP + 3] + rows[:, CF_FS : CF_FS + 3], axis=1
-        )
-        den = float(f.mean())
-        if den == 0.0:
-            return 0.0 if num == 0.0 else float("inf")
-        return num / den
+        self._coerce_writable()  # b.force: the kernel's dtype and layout
+        return float(unbalanced_ratio(self._fc, b.force, b.dynamic, self._CI, self._CF, self._nc))
 
     def contacts(self) -> dict:
         """Live interactions: i, j (ids), kind (NO_BOND/WEAK/STRONG), fn (N, > 0 compression),
