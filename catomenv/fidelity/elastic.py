@@ -59,6 +59,9 @@ fidelity): square ``Nz``, ``Nx``, ``window`` (1 single, 2 double); primitive
 ``Nz``, ``n_cycles``; all ``mu``, ``E`` (Pa), ``r`` (m), ``tau`` (N m), ``force_cap``
 (accepted, unused: the DEM has no singularity). DEM-only keywords: ``ks_ratio``,
 ``damping``, ``dt_safety``, ``mass`` (kg), ``creep_s0``, ``creep_steps``,
+``creep_profile`` (``smooth``, the default, as the scene configs: the final approach with
+v ~ sin^2; ``linear``: constant speed, 0.1-0.2 % off Eq. (16) on the M-I env and 1-1.7 %
+off Eq. (25) on a 3-module pump against 2e-5 and 1e-4 smooth, at the same cost),
 ``unbalanced_tol``, ``force_rtol``, ``speed`` (m/s), ``max_relax_steps`` (relaxation budget
 per phase, default 30000 steps: a structure without load -- every torque zero or every
 module released -- has no meaningful unbalanced-force ratio and runs into the budget;
@@ -103,7 +106,8 @@ SCENE_KWARGS = {
     "pump": ("Nz", "n_cycles", "mu", "E", "r", "tau", "force_cap"),
 }
 DEM_KWARGS = ("ks_ratio", "damping", "dt_safety", "mass", "creep_s0", "creep_steps",
-              "unbalanced_tol", "force_rtol", "speed", "max_relax_steps")  # fmt: skip
+              "creep_profile", "unbalanced_tol", "force_rtol", "speed",
+              "max_relax_steps")  # fmt: skip
 
 
 def twist_angles(q0: np.ndarray, q1: np.ndarray, axis: np.ndarray) -> np.ndarray:
@@ -186,6 +190,9 @@ class ElasticBackend(ActuatorBackend):
                 1e6,
             ),
             creep_steps=check_int("creep_steps", kw.get("creep_steps", 3000), 1, 10**8),
+            creep_profile=check_choice(
+                "creep_profile", kw.get("creep_profile", "smooth"), ("linear", "smooth")
+            ),
             unbalanced_tol=check_real(
                 "unbalanced_tol",
                 kw.get("unbalanced_tol", 1e-3 if square else 1e-4),

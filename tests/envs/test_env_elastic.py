@@ -55,8 +55,9 @@ def test_fixed_schedule_reward_matches_analytic_on_mi_primitive():
     for _ in range(6):
         _, r, *_ = env.step(a)
         _, ra, *_ = ref.step(a)
-        # reward = F / (n tau / r) ~ 0.91 here; DEM vs rigid Eq. (16): 2 %
-        assert r == pytest.approx(ra, rel=0.02)
+        # reward = F / (n tau / r) ~ 0.91 here; DEM vs rigid Eq. (16): measured 2e-5 with
+        # the smooth final approach (the default), 0.1-0.2 % with the constant-speed one
+        assert r == pytest.approx(ra, rel=1e-3)
         assert 0.85 < ra < 1.0
 
 
@@ -134,7 +135,7 @@ def test_pump_module_forces_match_analytic():
     fa = ref.unwrapped.backend.module_state()["contact_force"]
     # N_i of Eq. (25), increasing up the column; the top one is the wall force
     assert np.all(np.diff(fa) > 0)
-    np.testing.assert_allclose(f, fa, rtol=0.05)
+    np.testing.assert_allclose(f, fa, rtol=2e-3)  # measured 1e-4 (smooth), 1.7 % (linear)
 
 
 def test_seeded_determinism_with_random_actions_and_start():

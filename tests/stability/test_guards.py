@@ -368,6 +368,7 @@ ELASTIC_BAD = [
     ("dt_safety", 1.5),
     ("creep_steps", 0),
     ("creep_s0", -1.0),
+    ("creep_profile", "cubic"),
     ("speed", 0.0),
     ("ks_ratio", 0.0),
     ("mass", 0.0),
