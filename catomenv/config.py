@@ -68,16 +68,23 @@ from .errors import ConfigError
 from .validation import check_choice, check_int, check_keys, check_real
 
 SCENE_KINDS = ("primitive_m1", "square", "pump", "primitive_m2", "primitive_m4", "primitive_m5")
+#: primitives whose rigid reference is the frictionless linkage (catomenv.linkage): the
+#: paper gives formulas with friction only for M-I and M-III
+LINKAGE_KINDS = ("primitive_m2", "primitive_m4", "primitive_m5")
 #: allowed scene.h_start_r (units of r) of the M-IV primitive: from the first attachment
 #: of A1 (alpha = -arcsin(1/2k), h = -2.1037 r) to -0.1 r (the mirror equilibrium is
 #: stable only for h < 0, catomenv.scenes.primitives)
 M4_H_START_R = (-2.1037, -0.1)
 #: M-I and M-II (same angles, Eq. (17)): one attachment, h in [-h0, 2r - h0)
 MI_H_START_R = (-1.0176, 0.9823)
-#: M-V: largest stroke dH_end_r (instantaneous mechanism, catomenv.scenes.primitives)
+#: M-V: largest stroke dH_end_r (units of r) of the instantaneous mechanism
+#: (catomenv.scenes.primitives): the DEM's weak-bond stretch stays < ~1 % of tau/2r at
+#: E = 100 MPa (~ kn h^3/(32 r tau) relative)
 M5_MAX_STROKE_R = 0.005
 WINDOWS = ("single", "double")
 PROGRAM_KINDS = ("lifting", "lifting_yield")
+#: final-approach velocity profiles (measure.quasistatic.QuasiStaticDriver.creep_move)
+CREEP_PROFILES = ("linear", "smooth")
 #: what becomes of an active module past the end of its rolling line (measure.quasistatic)
 DEACTIVATIONS = ("release", "remove")
 #: fidelity levels of a measurement (catomenv.fidelity.FIDELITIES)
@@ -203,7 +210,7 @@ class ProgramConfig:
         check_real("program.speed", self.speed, 0.0, 100.0, lo_open=True, unit="m/s")
         check_real("program.creep_s0", self.creep_s0, 0.0, 1e6)
         check_int("program.creep_steps", self.creep_steps, 1, 10**8)
-        check_choice("program.creep_profile", self.creep_profile, ("linear", "smooth"))
+        check_choice("program.creep_profile", self.creep_profile, CREEP_PROFILES)
         check_real("program.unbalanced_tol", self.unbalanced_tol, 0.0, 1.0, lo_open=True)
         check_real("program.force_rtol", self.force_rtol, 0.0, 1.0, lo_open=True)
         check_int("program.check_every", self.check_every, 1, 10**7)

@@ -86,6 +86,7 @@ import copy
 
 import numpy as np
 
+from ..config import CREEP_PROFILES
 from ..errors import ConfigError
 from ..physics import FIXED, NO_BOND, WEAK
 from ..validation import check_choice, check_int, check_keys, check_real
@@ -191,7 +192,7 @@ class ElasticBackend(ActuatorBackend):
             ),
             creep_steps=check_int("creep_steps", kw.get("creep_steps", 3000), 1, 10**8),
             creep_profile=check_choice(
-                "creep_profile", kw.get("creep_profile", "smooth"), ("linear", "smooth")
+                "creep_profile", kw.get("creep_profile", "smooth"), CREEP_PROFILES
             ),
             unbalanced_tol=check_real(
                 "unbalanced_tol",

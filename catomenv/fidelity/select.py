@@ -20,6 +20,7 @@ import json
 import math
 from pathlib import Path
 
+from ..config import LINKAGE_KINDS
 from ..errors import ConfigError
 from ..validation import check_real
 
@@ -113,9 +114,8 @@ def config_for_tolerance(cfg, tolerance: float, table: str | Path | list | None 
     return (cfg.with_overrides(ov) if ov else cfg), row["level"], row
 
 
-#: scene kinds whose rigid reference is frictionless only (M-II, M-IV, M-V: the paper gives
-#: formulas with friction only for M-I and M-III)
-FRICTIONLESS_ONLY = ("primitive_m2", "primitive_m4", "primitive_m5")
+#: scene kinds whose rigid reference is frictionless only (:data:`catomenv.config.LINKAGE_KINDS`)
+FRICTIONLESS_ONLY = LINKAGE_KINDS
 
 
 def run_at_fidelity(cfg, fidelity: str = "elastic", progress: bool = False, scene=None):

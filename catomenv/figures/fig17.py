@@ -34,7 +34,7 @@ def near_breakpoints(dH, r: float, Nz: int, tol: float, h_start: float = 0.0) ->
     equilibrium (static friction inside the cone), so a point sampled exactly there says
     nothing about either branch (measured: -13.6 % at dH = 2r, h = 0, Nz = 4, while the
     points 0.02 r either side are within 2e-4)."""
-    h = np.mod(np.asarray(dH, dtype=float) + h_start + r, 2.0 * r) - r
+    h = an.pump_h(np.asarray(dH, dtype=float) + h_start, r)
     b = an.pump_breakpoints(r, Nz)
     if b.size == 0:
         return np.zeros(h.shape, dtype=bool)

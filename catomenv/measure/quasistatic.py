@@ -54,16 +54,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..config import CREEP_PROFILES, DEACTIVATIONS, LINKAGE_KINDS
 from ..errors import ConfigError
 from ..physics import RECONNECT_RELEASE, WEAK, DEMParams, Simulation
 from ..physics.observe import any_within
 from ..scenes.scene import Scene
 from ..validation import check_choice, check_int
-
-#: final-approach velocity profiles of :class:`Approach` (see :meth:`QuasiStaticDriver.creep_move`)
-CREEP_PROFILES = ("linear", "smooth")
-#: fates of a deactivated module (see :meth:`QuasiStaticDriver.check_deactivation`)
-DEACTIVATIONS = ("release", "remove")
 
 
 @dataclass(frozen=True)
@@ -208,7 +204,6 @@ class QuasiStaticDriver:
         self._act_of = np.full(b.n, -1, dtype=np.int64)
         self._act_of[scene.active_ids] = np.arange(scene.n_active)
         self.released = np.zeros(scene.n_active, dtype=bool)
-        self.removed = np.zeros(scene.bodies.n, dtype=bool)  # bodies taken out (deactivation)
         self.align_margin = math.radians(0.25)
         self._wall_checked = False
 
@@ -290,7 +285,14 @@ class QuasiStaticDriver:
         b.vel[ids] = 0.0
         b.angvel[ids] = 0.0
         b.radius[ids] = 0.0
-        self.removed[ids] = True
+
+    @property
+    def removed(self) -> np.ndarray:
+        """(n_bodies,) bool: bodies taken out of the mechanics by ``deactivation = remove``."""
+        out = np.zeros(self.sim.bodies.n, dtype=bool)
+        if self.approach.deactivation == "remove":
+            out[self.scene.active_ids[self.released]] = True
+        return out
 
     # ------------------------------------------------------------------ primitives
     @property
@@ -585,22 +587,20 @@ def analytic_columns(cfg, dH: np.ndarray, dH_yield: np.ndarray | None = None) ->
     from ..scenes import mi_local_h
 
     sc, mu, tau, r = cfg.scene, cfg.module.mu, cfg.actuation.tau, cfg.scene.r
-    if sc.kind in ("primitive_m2", "primitive_m4", "primitive_m5"):
+    if sc.kind in LINKAGE_KINDS:
         from ..scenes.primitives import primitive_reference
 
         def ref(d):
-            return primitive_reference(sc.kind, sc.h_start_r * r + np.asarray(d, float), r, tau)
+            """(h, force): local displacement of the moved frame (the linkage's h, one
+            attachment) and the frictionless force there, or NaN with friction."""
+            h = sc.h_start_r * r + np.asarray(d, dtype=float)
+            f0 = primitive_reference(sc.kind, h, r, tau)
+            return h, f0, (f0 if mu == 0.0 else np.full(f0.shape, np.nan))
 
-        f0 = ref(dH)
-        out = {
-            "analytic_lifting_N": f0 if mu == 0.0 else np.full(f0.shape, np.nan),
-            "analytic_frictionless_N": f0,
-            # local displacement of the moved frame (the linkage's h, one attachment)
-            "h_m": sc.h_start_r * r + np.asarray(dH, dtype=float),
-        }
+        h, f0, f = ref(dH)
+        out = {"analytic_lifting_N": f, "analytic_frictionless_N": f0, "h_m": h}
         if dH_yield is not None:
-            out["analytic_yield_N"] = ref(dH_yield) if mu == 0.0 else np.full(f0.shape, np.nan)
-            out["h_yield_m"] = sc.h_start_r * r + np.asarray(dH_yield, dtype=float)
+            out["h_yield_m"], _, out["analytic_yield_N"] = ref(dH_yield)
         return out
 
     def force(d, m, eps):

@@ -33,6 +33,7 @@ import math
 import numpy as np
 
 from ..analytic import K_PUMP, h0, mi_angles
+from ..config import M4_H_START_R, M5_MAX_STROKE_R
 from ..errors import CatomenvError, ConfigError
 from ..linkage import Contact, Linkage, Orbit, instantaneous_force
 from ..physics.state import ACTIVE, BLOCK_RX, BLOCK_RZ, BLOCK_Y, FIXED, STRONG, WEAK, MaterialTable
@@ -223,11 +224,8 @@ def _small_scene(name, kind, bl, r, tau, mats, act, axes, dirs, radial, attached
 
 
 # ------------------------------------------------------------------------- rigid references
-#: largest M-V stroke (units of r) for which the DEM's weak-bond stretch stays < ~1 % of
-#: tau/2r at E = 100 MPa (see the comment above; ~ kn h^3/(32 r tau) relative)
-M5_MAX_STROKE_R = 0.005
 #: upper end of the M-IV range, units of r: the mirror equilibrium loses stability at h = 0
-M4_H_MAX_R = -0.1
+M4_H_MAX_R = M4_H_START_R[1]
 
 
 def m2_linkage(r: float, tau: float) -> Linkage:
