@@ -6,10 +6,9 @@ collective actuation". SI units throughout.
 
 __version__ = "0.1.0"
 
-# Paper constants (Sec. 4): module radius, actuation torque, module mass.
-R_MODULE = 65e-6  # m
-TAU_MODULE = 16e-12  # N m
-MASS_MODULE = 0.69e-9  # kg (0.69 micrograms)
+# Paper constants (Sec. 4): module radius (m), actuation torque (N m), module mass (kg,
+# 0.69 micrograms); every default lives in catomenv.defaults.
+from .defaults import MASS_MODULE, R_MODULE, TAU_MODULE  # noqa: E402, F401
 
 # Gymnasium 1.x loads no entry-point plugins: register the env ids on import (cheap: no
 # Numba compilation, no torch).

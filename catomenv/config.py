@@ -26,7 +26,7 @@ other catomenv tools; all the other keys are documented below and in ``docs/repr
       planar: false                  # pump: block the out-of-plane DOFs of the actives
     module:
       E: 100.0e6                     # Young's modulus, Pa (kn = E r, Yade's Ip2)
-      mu: 0.2                        # Coulomb friction coefficient (tan of friction angle)
+      mu: 0.0                        # Coulomb friction coefficient (tan of friction angle)
       ks_ratio: 0.3                  # ks/kn (Yade's 'poisson')
       mass: 0.69e-9                  # module mass, kg (Sec. 2.1)
     actuation:
@@ -54,7 +54,9 @@ other catomenv tools; all the other keys are documented below and in ``docs/repr
                                      # bonds broken, a free sphere) | remove (taken out of
                                      # the contacts, as Eq. (1) assumes)
 
-See :mod:`catomenv.measure.quasistatic` for why the final approach is slow.
+The values shown are the defaults; every default and range lives in
+:mod:`catomenv.defaults`. See :mod:`catomenv.measure.quasistatic` for why the final
+approach is slow.
 """
 
 from __future__ import annotations
@@ -64,6 +66,17 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from .defaults import (
+    ACTUATION,
+    CREEP_PROFILES,
+    DEACTIVATIONS,
+    DEM,
+    MODULE,
+    PROGRAM,
+    PROGRAM_KINDS,
+    SCENE,
+    SQUARE_MIN_NZ,
+)
 from .errors import ConfigError
 from .validation import check_choice, check_int, check_keys, check_real
 
@@ -82,11 +95,6 @@ MI_H_START_R = (-1.0176, 0.9823)
 #: E = 100 MPa (~ kn h^3/(32 r tau) relative)
 M5_MAX_STROKE_R = 0.005
 WINDOWS = ("single", "double")
-PROGRAM_KINDS = ("lifting", "lifting_yield")
-#: final-approach velocity profiles (measure.quasistatic.QuasiStaticDriver.creep_move)
-CREEP_PROFILES = ("linear", "smooth")
-#: what becomes of an active module past the end of its rolling line (measure.quasistatic)
-DEACTIVATIONS = ("release", "remove")
 #: fidelity levels of a measurement (catomenv.fidelity.FIDELITIES)
 FIDELITIES = ("elastic", "rigid-frames", "analytic")
 
@@ -100,26 +108,33 @@ def _window_name(value) -> str:
     return check_choice("scene.window", value, WINDOWS)
 
 
+def _check_section(obj, section: str, table: dict, skip: tuple = ()) -> None:
+    """Range-check every field of ``obj`` that has a row in ``table`` (catomenv.defaults)."""
+    for f in fields(obj):
+        if f.name in table and f.name not in skip:
+            table[f.name].check(f"{section}.{f.name}", getattr(obj, f.name))
+
+
 @dataclass(frozen=True)
 class SceneConfig:
     """Geometry of one paper scene (lengths in m, counts in modules)."""
 
     kind: str = "square"
-    r: float = 65e-6
-    Nz: int = 8
-    Nx: int = 2
+    r: float = MODULE["r"].default
+    Nz: int = SCENE["Nz"].default
+    Nx: int = SCENE["Nx"].default
     window: str = "single"
     h_start_r: float = 0.0
-    column_below: int = 2
-    column_above: int = 2
+    column_below: int = SCENE["column_below"].default
+    column_above: int = SCENE["column_above"].default
     planar: bool = False
 
     def __post_init__(self):
         check_choice("scene.kind", self.kind, SCENE_KINDS)
-        check_real("scene.r", self.r, 0.0, None, lo_open=True, unit="m")
-        lo_nz = 1 if self.kind == "pump" else 2
-        check_int("scene.Nz", self.Nz, lo_nz, 512)
-        check_int("scene.Nx", self.Nx, 1, 64)
+        MODULE["r"].check("scene.r", self.r)
+        _check_section(self, "scene", SCENE)
+        if self.kind != "pump":
+            check_int("scene.Nz", self.Nz, SQUARE_MIN_NZ, SCENE["Nz"].hi)
         object.__setattr__(self, "window", _window_name(self.window))
         # M-I, k = 1: h in [-h0, 2r - h0) within one attachment (Appendix A.1, Eq. (2)).
         if self.kind == "pump":  # h of Eq. (7) in [-r, r)
@@ -130,8 +145,6 @@ class SceneConfig:
             check_real("scene.h_start_r", self.h_start_r, 0.0, 0.0)
         else:
             check_real("scene.h_start_r", self.h_start_r, *MI_H_START_R)
-        check_int("scene.column_below", self.column_below, 1, 64)
-        check_int("scene.column_above", self.column_above, 1, 512)
         if not isinstance(self.planar, bool):
             raise ConfigError(f"scene.planar must be true or false, got {self.planar!r}")
 
@@ -145,78 +158,63 @@ class SceneConfig:
 class ModuleConfig:
     """Material of every module: E (Pa), mu (-), ks_ratio (-), mass (kg)."""
 
-    E: float = 100e6
-    mu: float = 0.0
-    ks_ratio: float = 0.3
-    mass: float = 0.69e-9
+    E: float = MODULE["E"].default
+    mu: float = MODULE["mu"].default
+    ks_ratio: float = MODULE["ks_ratio"].default
+    mass: float = MODULE["mass"].default
 
     def __post_init__(self):
-        check_real("module.E", self.E, 1e5, 1e12, unit="Pa")
-        check_real("module.mu", self.mu, 0.0, 2.0)
-        check_real("module.ks_ratio", self.ks_ratio, 0.0, 1.0, lo_open=True)
-        check_real("module.mass", self.mass, 0.0, None, lo_open=True, unit="kg")
+        _check_section(self, "module", MODULE)
 
 
 @dataclass(frozen=True)
 class ActuationConfig:
     """Actuation torque tau (N m), the same for all active modules (Sec. 3.2)."""
 
-    tau: float = 16e-12
+    tau: float = ACTUATION["tau"].default
 
     def __post_init__(self):
-        check_real("actuation.tau", self.tau, 0.0, 1e-6, lo_open=True, unit="N m")
+        _check_section(self, "actuation", ACTUATION)
 
 
 @dataclass(frozen=True)
 class DEMConfig:
     """Integrator settings: Cundall damping (-), dt safety factor (-), density scaling (-)."""
 
-    damping: float = 0.3
-    dt_safety: float = 0.5
-    mass_scale: float = 1.0
+    damping: float = DEM["damping"].default
+    dt_safety: float = DEM["dt_safety"].default
+    mass_scale: float = DEM["mass_scale"].default
 
     def __post_init__(self):
-        check_real("dem.damping", self.damping, 0.0, 0.95)
-        check_real("dem.dt_safety", self.dt_safety, 0.0, 1.0, lo_open=True)
-        check_real("dem.mass_scale", self.mass_scale, 1e-3, 1e6)
+        _check_section(self, "dem", DEM)
 
 
 @dataclass(frozen=True)
 class ProgramConfig:
-    """Quasi-static loading program of Sec. 4.1 (Fig. 7); lengths in units of r."""
+    """Quasi-static loading program of Sec. 4.1 (Fig. 7); lengths in units of r.
 
-    kind: str = "lifting_yield"
-    dH_start_r: float = 0.0
-    dH_end_r: float = 8.0
-    n_points: int = 81
-    back_r: float = 0.002
-    speed: float = 0.05
-    creep_s0: float = 2.5
-    creep_steps: int = 3000
-    creep_profile: str = "linear"
-    unbalanced_tol: float = 1e-4
-    force_rtol: float = 1e-4
-    check_every: int = 100
-    max_relax_steps: int = 200000
-    average_steps: int = 100
-    deactivation: str = "release"
+    Defaults and ranges: :data:`catomenv.defaults.PROGRAM`.
+    """
+
+    kind: str = PROGRAM["kind"].default
+    dH_start_r: float = PROGRAM["dH_start_r"].default
+    dH_end_r: float = PROGRAM["dH_end_r"].default
+    n_points: int = PROGRAM["n_points"].default
+    back_r: float = PROGRAM["back_r"].default
+    speed: float = PROGRAM["speed"].default
+    creep_s0: float = PROGRAM["creep_s0"].default
+    creep_steps: int = PROGRAM["creep_steps"].default
+    creep_profile: str = PROGRAM["creep_profile"].default
+    unbalanced_tol: float = PROGRAM["unbalanced_tol"].default
+    force_rtol: float = PROGRAM["force_rtol"].default
+    check_every: int = PROGRAM["check_every"].default
+    max_relax_steps: int = PROGRAM["max_relax_steps"].default
+    average_steps: int = PROGRAM["average_steps"].default
+    deactivation: str = PROGRAM["deactivation"].default
 
     def __post_init__(self):
-        check_choice("program.kind", self.kind, PROGRAM_KINDS)
-        check_real("program.dH_start_r", self.dH_start_r, 0.0, 1e4)
-        check_real("program.dH_end_r", self.dH_end_r, self.dH_start_r, 1e4)
-        check_int("program.n_points", self.n_points, 1, 100000)
-        check_real("program.back_r", self.back_r, 0.0, 1.0, lo_open=True)
-        check_real("program.speed", self.speed, 0.0, 100.0, lo_open=True, unit="m/s")
-        check_real("program.creep_s0", self.creep_s0, 0.0, 1e6)
-        check_int("program.creep_steps", self.creep_steps, 1, 10**8)
-        check_choice("program.creep_profile", self.creep_profile, CREEP_PROFILES)
-        check_real("program.unbalanced_tol", self.unbalanced_tol, 0.0, 1.0, lo_open=True)
-        check_real("program.force_rtol", self.force_rtol, 0.0, 1.0, lo_open=True)
-        check_int("program.check_every", self.check_every, 1, 10**7)
-        check_int("program.max_relax_steps", self.max_relax_steps, 1, 10**9)
-        check_int("program.average_steps", self.average_steps, 1, 10**7)
-        check_choice("program.deactivation", self.deactivation, DEACTIVATIONS)
+        _check_section(self, "program", PROGRAM)
+        check_real("program.dH_end_r", self.dH_end_r, self.dH_start_r, PROGRAM["dH_end_r"].hi)
 
 
 @dataclass(frozen=True)
@@ -342,4 +340,7 @@ __all__ = [
     "configs_dir",
     "replace",
     "FIDELITIES",
+    "CREEP_PROFILES",
+    "DEACTIVATIONS",
+    "PROGRAM_KINDS",
 ]

@@ -15,6 +15,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from ..defaults import (
+    ENV,
+    ENV_MAX_STEPS_FACTOR,
+    ENV_PAYLOAD_PER_MODULE,
+    ENV_STEPS_PER_CYCLE,
+    Param,
+)
 from ..errors import ConfigError
 from ..fidelity import make_backend
 from ..fidelity.base import (
@@ -26,7 +33,7 @@ from ..fidelity.base import (
     STATUS_RELEASED,
     STATUS_STUCK,
 )
-from ..validation import check_choice, check_int, check_real
+from ..validation import check_choice, check_real
 
 N_MODULE_FEATURES = 7
 N_GLOBAL_FEATURES = 6
@@ -200,36 +207,20 @@ def dict_to_flat(action: dict, n: int) -> np.ndarray:
 
 
 def parse_env_kwargs(scene: str, kwargs: dict) -> tuple[dict, dict]:
-    """Split kwargs into (env options, scene kwargs); validate env options by name."""
+    """Split kwargs into (env options, scene kwargs); validate env options by name.
+
+    Defaults and ranges: :data:`catomenv.defaults.ENV`.
+    """
     kw = dict(kwargs)
     env = {k: kw.pop(k) for k in list(kw) if k in ENV_KWARGS}
     o = {}
     o["fidelity"] = env.get("fidelity", "analytic")
     if not isinstance(o["fidelity"], str):
         raise ConfigError(f"fidelity must be a string, got {o['fidelity']!r}")
-    o["task"] = check_choice("task", env.get("task", "push"), ("push", "lift"))
-    o["time_mode"] = check_choice(
-        "time_mode", env.get("time_mode", "quasi_static"), ("quasi_static", "dynamic")
-    )
-    o["control_interval"] = check_int(
-        "control_interval", env.get("control_interval", 1000), 1, 10**9
-    )
-    o["wall_velocity"] = check_real(
-        "wall_velocity", env.get("wall_velocity", 1e-4), 0.0, 10.0, lo_open=True, unit="m/s"
-    )
-    o["w_energy"] = check_real("w_energy", env.get("w_energy", 0.0), 0.0, 1e3)
-    o["stall_limit"] = check_int("stall_limit", env.get("stall_limit", 8), 1, 10**6)
-    rs = env.get("random_start", False)
-    if not isinstance(rs, (bool, np.bool_)):
-        raise ConfigError(f"random_start must be True or False, got {rs!r}")
-    o["random_start"] = bool(rs)
-    o["action_format"] = check_choice(
-        "action_format", env.get("action_format", "box"), ("box", "dict")
-    )
-    fast = env.get("fast", True)
-    if not isinstance(fast, (bool, np.bool_)):
-        raise ConfigError(f"fast must be True or False, got {fast!r}")
-    o["fast"] = bool(fast)
+    for k in ("task", "time_mode", "control_interval", "wall_velocity", "w_energy",
+              "stall_limit", "random_start", "action_format"):  # fmt: skip
+        o[k] = ENV[k].get(env, k)
+    o["fast"] = Param(True, kind="bool").get(env, "fast")
     o["_dH"] = env.get("dH")
     o["_payload"] = env.get("payload")
     o["_max_steps"] = env.get("max_steps")
@@ -242,17 +233,18 @@ def parse_env_kwargs(scene: str, kwargs: dict) -> tuple[dict, dict]:
 
 
 def finish_options(o: dict, backend) -> dict:
-    """Options that depend on the scene's size: dH, payload, max_steps."""
+    """Options that depend on the scene's size: dH, payload, max_steps (catomenv.defaults)."""
     r, tau, n = backend.r, backend.tau, backend.n_active
     dH = o["_dH"]
-    o["dH"] = 2.0 * r / 32.0 if dH is None else check_real("dH", dH, 0.0, r, lo_open=True, unit="m")
+    o["dH"] = backend.cycle / ENV_STEPS_PER_CYCLE if dH is None else check_real(
+        "dH", dH, 0.0, r, lo_open=True, unit="m")  # fmt: skip
     p = o["_payload"]
-    o["payload"] = 0.5 * n * tau / r if p is None else check_real("payload", p, 0.0, None, unit="N")
+    o["payload"] = (ENV_PAYLOAD_PER_MODULE * n * tau / r if p is None
+                    else ENV["payload"].check("payload", p))  # fmt: skip
     steps = math.ceil(backend.stroke / o["dH"] - 1e-9)
     ms = o["_max_steps"]
-    o["max_steps"] = (
-        2 * steps + o["stall_limit"] if ms is None else check_int("max_steps", ms, 1, 10**9)
-    )
+    o["max_steps"] = (ENV_MAX_STEPS_FACTOR * steps + o["stall_limit"] if ms is None
+                      else ENV["max_steps"].check("max_steps", ms))  # fmt: skip
     o["steps_per_cycle"] = max(1, int(round(backend.cycle / o["dH"])))
     return o
 

@@ -57,12 +57,14 @@ vanish as dH -> 0). Catch-up rolls of re-engaging modules are not charged.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
 
+from ..defaults import BACKEND_SCENE, ENV_STEPS_PER_CYCLE, backend_kwargs
 from ..errors import ConfigError
-from ..validation import check_choice, check_int, check_keys, check_real
+from ..validation import check_int, check_real
 from .base import (
     RECONNECT_HOLD,
     RECONNECT_INDEX_RULE,
@@ -1486,47 +1488,54 @@ def parallel_chunks(n_envs: int) -> int:
 
 
 # --- scene parameters ------------------------------------------------------------------
-def _common_kwargs(kw: dict, mu_default: float, mu_max: float) -> dict:
-    from .. import R_MODULE, TAU_MODULE
-
-    return {
-        "mu": check_real("mu", kw.get("mu", mu_default), 0.0, mu_max),
-        "E": check_real("E", kw.get("E", 100e6), 1e5, 1e12, unit="Pa"),
-        "r": check_real("r", kw.get("r", R_MODULE), 1e-9, 1.0, lo_open=True, unit="m"),
-        "tau": check_real("tau", kw.get("tau", TAU_MODULE), 0.0, 1.0, lo_open=True, unit="N m"),
-        "force_cap": check_real("force_cap", kw.get("force_cap", 20.0), 1.0, 1e6),
-    }
+#: scene -> its keyword arguments (ranges and defaults: catomenv.defaults.BACKEND_SCENE)
+SCENE_KWARGS = {k: tuple(v) for k, v in BACKEND_SCENE.items()}
 
 
-SCENE_KWARGS = {
-    "square": ("Nz", "Nx", "window", "mu", "E", "r", "tau", "force_cap"),
-    "primitive": ("n_reattach", "mu", "E", "r", "tau", "force_cap"),
-    "pump": ("Nz", "n_cycles", "mu", "E", "r", "tau", "force_cap"),
-}
+def scene_params(scene: str, kw: dict, dem: bool = False) -> dict:
+    """Validate the scene keyword arguments (ConfigError naming the kwarg and its range).
 
-
-def scene_params(scene: str, kw: dict) -> dict:
-    """Validate the scene keyword arguments (ConfigError naming the kwarg and its range)."""
-    check_choice("scene", scene, SCENE_KWARGS)
-    check_keys(f"{scene} scene kwargs", kw, SCENE_KWARGS[scene])
+    :func:`catomenv.defaults.backend_kwargs` plus, for the M-I scenes, ``amax``: the
+    reattachments available to each active module (int64, (n_active,)).
+    """
+    p = backend_kwargs(scene, kw, dem=dem)
     if scene == "square":
-        p = _common_kwargs(kw, 0.1, 1.0)
-        p["Nz"] = check_int("Nz", kw.get("Nz", 8), 2, 512)
-        p["Nx"] = check_int("Nx", kw.get("Nx", 2), 1, 64)
-        p["window"] = check_int("window", kw.get("window", 1), 1, 2)
         pp = 2 if p["window"] == 1 else 3
         n_x = 2 * p["Nx"] * (p["Nx"] + 1)
         rows = -(-(p["Nz"] - 1) // pp)
         p["amax"] = np.repeat(1 + pp * np.arange(rows, dtype=np.int64), n_x)
     elif scene == "primitive":
-        p = _common_kwargs(kw, 0.1, 1.0)
-        p["n_reattach"] = check_int("n_reattach", kw.get("n_reattach", 1), 0, 10000)
         p["amax"] = np.array([p["n_reattach"]], dtype=np.int64)
-    else:
-        p = _common_kwargs(kw, 0.04, 0.3)
-        p["Nz"] = check_int("Nz", kw.get("Nz", 10), 1, 512)
-        p["n_cycles"] = check_int("n_cycles", kw.get("n_cycles", 2), 1, 10000)
     return p
+
+
+class Scales(NamedTuple):
+    """Normalisation scales of a scene, the same for every fidelity (see ActuatorBackend)."""
+
+    stroke: float  # m, elongation at full extension
+    cycle: float  # m, elongation of one cycle (2r)
+    phase_scale: float  # rad, |phase| / phase_scale <= 1 over one attachment
+    attachment_scale: float  # -, attachment indices are normalised by this
+    force_scale: float  # N, typical magnitude of one module's contact force
+    dphi_cycle: float  # rad, rolling angle of one module over one cycle (Eq. (8))
+
+
+def scene_scales(scene: str, p: dict) -> Scales:
+    """The :class:`Scales` of ``scene`` with validated parameters ``p`` (:func:`scene_params`).
+
+    M-I (square, primitive): stroke ``2 r a_max + 2 (sqrt 3 - 1) r`` (the last row's
+    deactivation, Eq. (5)), phase scale the alignment angle pi/3, force scale 8 tau/r.
+    Pump: stroke ``2 r n_cycles``, phase scale arcsin(1/sqrt 3), force scale
+    ``4 tau/r max(1, Nz/2)``.
+    """
+    r, tau = p["r"], p["tau"]
+    if scene == "pump":
+        n = p["Nz"]
+        return Scales(2.0 * r * p["n_cycles"], 2.0 * r, M3_ALPHA_MAX, float(p["n_cycles"] + 1),
+                      4.0 * tau / r * max(1.0, 0.5 * n), M3_DPHI_CYCLE)  # fmt: skip
+    amax = int(p["amax"].max())
+    return Scales(2.0 * r * amax + M1_H_ALIGN_UNIT * r, 2.0 * r, M1_ALPHA_ALIGN,
+                  float(max(amax, 1)), 8.0 * tau / r, M1_DPHI_ATTACH)  # fmt: skip
 
 
 class AnalyticBackend(ActuatorBackend):
@@ -1551,26 +1560,18 @@ class AnalyticBackend(ActuatorBackend):
         self.r, self.tau, self.mu = p["r"], p["tau"], p["mu"]
         self.cap = p["force_cap"]
         r = self.r
-        self.cycle = 2.0 * r
+        sc = scene_scales(scene, p)
+        self.stroke, self.cycle, self.phase_scale = sc.stroke, sc.cycle, sc.phase_scale
+        self.attachment_scale, self.force_scale, self.dphi_cycle = sc[3:]
         if scene in ("square", "primitive"):
             self.kind = 1
             self.amax = p["amax"]
             self.n_active = int(self.amax.shape[0])
             self.h0 = H0_UNIT * r
             self.h_align = M1_H_ALIGN_UNIT * r
-            self.stroke = 2.0 * r * float(self.amax.max()) + self.h_align
-            self.phase_scale = M1_ALPHA_ALIGN
-            self.attachment_scale = float(max(int(self.amax.max()), 1))
-            self.force_scale = 8.0 * self.tau / r
-            self.dphi_cycle = M1_DPHI_ATTACH
         else:
             self.kind = 3
             self.n_active = p["Nz"]
-            self.stroke = 2.0 * r * p["n_cycles"]
-            self.phase_scale = M3_ALPHA_MAX
-            self.attachment_scale = float(p["n_cycles"] + 1)
-            self.force_scale = 4.0 * self.tau / r * max(1.0, 0.5 * self.n_active)
-            self.dphi_cycle = M3_DPHI_CYCLE
             self.s_min = float(m3_s_min(K3))
         N, n = self.n_envs, self.n_active
         self.H = np.zeros(N)
@@ -1638,7 +1639,7 @@ class AnalyticBackend(ActuatorBackend):
     ) -> None:
         """Task parameters used by :meth:`env_step` (validated by the env layer)."""
         self.task = TASK_LIFT if task == "lift" else TASK_PUSH
-        self.dH = self.cycle / 32.0 if dH is None else float(dH)
+        self.dH = self.cycle / ENV_STEPS_PER_CYCLE if dH is None else float(dH)
         self.payload = float(payload)
         self.w_energy = float(w_energy)
         self.max_steps = int(max_steps)

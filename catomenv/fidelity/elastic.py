@@ -66,7 +66,9 @@ off Eq. (25) on a 3-module pump against 2e-5 and 1e-4 smooth, at the same cost),
 per phase, default 30000 steps: a structure without load -- every torque zero or every
 module released -- has no meaningful unbalanced-force ratio and runs into the budget;
 loaded scenes converge within it, e.g. the 10-module pump in < 15000 steps per
-increment). Unknown keywords are refused by name.
+increment). Unknown keywords are refused by name. Every default and range:
+:func:`catomenv.defaults.backend_kwargs` (the env backends' DEM settings, and why they
+differ from the measurement defaults: :data:`catomenv.defaults.ENV_DEM`).
 
 Dynamic time mode: the wall speed matters. With Cundall's local damping a module follows
 the wall only up to some speed: on the M-I primitive (defaults) it keeps contact at
@@ -86,10 +88,10 @@ import copy
 
 import numpy as np
 
-from ..config import CREEP_PROFILES
+from ..defaults import APPROACH_KEYS, BACKEND_SCENE, DEM_KWARGS
 from ..errors import ConfigError
 from ..physics import FIXED, NO_BOND, WEAK
-from ..validation import check_choice, check_int, check_keys, check_real
+from ..validation import check_int, check_real
 from .base import (
     RECONNECT_HOLD,
     RECONNECT_INDEX_RULE,
@@ -101,14 +103,8 @@ from .base import (
     ActuatorBackend,
 )
 
-SCENE_KWARGS = {
-    "square": ("Nz", "Nx", "window", "mu", "E", "r", "tau", "force_cap"),
-    "primitive": ("n_reattach", "mu", "E", "r", "tau", "force_cap"),
-    "pump": ("Nz", "n_cycles", "mu", "E", "r", "tau", "force_cap"),
-}
-DEM_KWARGS = ("ks_ratio", "damping", "dt_safety", "mass", "creep_s0", "creep_steps",
-              "creep_profile", "unbalanced_tol", "force_rtol", "speed",
-              "max_relax_steps")  # fmt: skip
+#: scene -> its keyword arguments, and the DEM-only ones (catomenv.defaults)
+SCENE_KWARGS = {k: tuple(v) for k, v in BACKEND_SCENE.items()}
 
 
 def twist_angles(q0: np.ndarray, q1: np.ndarray, axis: np.ndarray) -> np.ndarray:
@@ -138,105 +134,28 @@ class ElasticBackend(ActuatorBackend):
     fidelity = "elastic"
 
     def __init__(self, scene: str, **kwargs):
-        from .. import MASS_MODULE, R_MODULE, TAU_MODULE
-
-        check_choice("scene", scene, SCENE_KWARGS)
-        check_keys(f"{scene} scene kwargs (elastic)", kwargs, SCENE_KWARGS[scene] + DEM_KWARGS)
-        self.scene_name = scene
-        kw = kwargs
-        self.r = check_real("r", kw.get("r", R_MODULE), 1e-9, 1.0, lo_open=True, unit="m")
-        self.tau = check_real("tau", kw.get("tau", TAU_MODULE), 0.0, 1.0, lo_open=True,
-                              unit="N m")  # fmt: skip
-        mu_default, mu_max = (0.04, 0.3) if scene == "pump" else (0.1, 1.0)
-        self.mu = check_real("mu", kw.get("mu", mu_default), 0.0, mu_max)
-        self.E = check_real("E", kw.get("E", 100e6), 1e5, 1e12, unit="Pa")
-        check_real("force_cap", kw.get("force_cap", 20.0), 1.0, 1e6)
-        self._build_kw = {
-            "r": self.r,
-            "tau": self.tau,
-            "E": self.E,
-            "mu": self.mu,
-            "ks_ratio": check_real("ks_ratio", kw.get("ks_ratio", 0.3), 0.0, 1.0, lo_open=True),
-            "mass": check_real(
-                "mass", kw.get("mass", MASS_MODULE), 0.0, None, lo_open=True, unit="kg"
-            ),  # fmt: skip
-        }
-        if scene == "square":
-            self._builder = ("square", check_int("Nz", kw.get("Nz", 8), 2, 512),
-                             check_int("Nx", kw.get("Nx", 2), 1, 64),
-                             "single" if check_int("window", kw.get("window", 1), 1, 2) == 1
-                             else "double")  # fmt: skip
-        elif scene == "primitive":
-            self._builder = ("primitive", check_int("n_reattach", kw.get("n_reattach", 1), 1, 512))
-        else:
-            self._builder = ("pump", check_int("Nz", kw.get("Nz", 10), 1, 512),
-                             check_int("n_cycles", kw.get("n_cycles", 2), 1, 512))  # fmt: skip
-        self._set_scales(kw)
-        square = scene == "square"
         from ..measure.quasistatic import Approach
+        from .analytic_backend import scene_params, scene_scales
 
-        self._approach = Approach(
-            speed=check_real(
-                "speed",
-                kw.get("speed", 0.5 if scene == "pump" else 0.05),
-                0.0,
-                100.0,
-                lo_open=True,
-                unit="m/s",
-            ),  # fmt: skip
-            creep_s0=check_real(
-                "creep_s0",
-                kw.get("creep_s0", 10.0 if square else 30.0 if scene == "pump" else 2.5),
-                0.0,
-                1e6,
-            ),
-            creep_steps=check_int("creep_steps", kw.get("creep_steps", 3000), 1, 10**8),
-            creep_profile=check_choice(
-                "creep_profile", kw.get("creep_profile", "smooth"), CREEP_PROFILES
-            ),
-            unbalanced_tol=check_real(
-                "unbalanced_tol",
-                kw.get("unbalanced_tol", 1e-3 if square else 1e-4),
-                0.0,
-                1.0,
-                lo_open=True,
-            ),
-            force_rtol=check_real(
-                "force_rtol", kw.get("force_rtol", 1e-3 if square else 1e-4), 0.0, 1.0, lo_open=True
-            ),  # fmt: skip
-            max_relax_steps=check_int(
-                "max_relax_steps", kw.get("max_relax_steps", 30000), 100, 10**9
-            ),
-        )
-        self._damping = check_real("damping", kw.get("damping", 0.3), 0.0, 0.95)
-        self._dt_safety = check_real("dt_safety", kw.get("dt_safety", 0.8), 0.0, 1.0,
-                                     lo_open=True)  # fmt: skip
+        self.scene_name = scene
+        p = scene_params(scene, kwargs, dem=True)  # every default: catomenv.defaults
+        self.r, self.tau, self.mu, self.E = p["r"], p["tau"], p["mu"], p["E"]
+        self._build_kw = {k: p[k] for k in ("r", "tau", "E", "mu", "ks_ratio", "mass")}
+        if scene == "square":
+            self._builder = ("square", p["Nz"], p["Nx"], "single" if p["window"] == 1 else "double")
+        elif scene == "primitive":
+            self._builder = ("primitive", p["n_reattach"])
+        else:
+            self._builder = ("pump", p["Nz"], p["n_cycles"])
+        sc = scene_scales(scene, p)
+        self.stroke, self.cycle, self.phase_scale = sc.stroke, sc.cycle, sc.phase_scale
+        self.attachment_scale, self.force_scale, self.dphi_cycle = sc[3:]
+        self._approach = Approach(**{k: p[k] for k in APPROACH_KEYS if k in p})
+        self._damping = p["damping"]
+        self._dt_safety = p["dt_safety"]
         self._snapshot = None
         self._state_of = None
         self.reset()
-
-    def _set_scales(self, kw: dict) -> None:
-        """Normalisation scales of the analytic backend of the same scene (m, rad, N)."""
-        from . import analytic_backend as ab
-
-        r = self.r
-        p = ab.scene_params(self.scene_name, {k: kw[k] for k in SCENE_KWARGS[self.scene_name]
-                                              if k in kw})  # fmt: skip
-        self.cycle = 2.0 * r
-        if self.scene_name == "pump":
-            n = p["Nz"]
-            self.stroke = 2.0 * r * p["n_cycles"]
-            self.phase_scale = ab.M3_ALPHA_MAX
-            self.attachment_scale = float(p["n_cycles"] + 1)
-            self.force_scale = 4.0 * self.tau / r * max(1.0, 0.5 * n)
-            self.dphi_cycle = ab.M3_DPHI_CYCLE
-        else:
-            amax = int(p["amax"].max())
-            self.stroke = 2.0 * r * amax + ab.M1_H_ALIGN_UNIT * r
-            self.phase_scale = ab.M1_ALPHA_ALIGN
-            self.attachment_scale = float(max(amax, 1))
-            self.force_scale = 8.0 * self.tau / r
-            self.dphi_cycle = ab.M1_DPHI_ATTACH
 
     # ------------------------------------------------------------------ setup
     def _scene(self):

@@ -54,50 +54,43 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..config import CREEP_PROFILES, DEACTIVATIONS, LINKAGE_KINDS
+from ..config import LINKAGE_KINDS
+from ..defaults import APPROACH_KEYS, DEM, PROGRAM
 from ..errors import ConfigError
 from ..physics import RECONNECT_RELEASE, WEAK, DEMParams, Simulation
 from ..physics.observe import any_within
 from ..scenes.scene import Scene
-from ..validation import check_choice, check_int
 
 
 @dataclass(frozen=True)
 class Approach:
-    """Numerical settings of one quasi-static increment (SI; see the module docstring)."""
+    """Numerical settings of one quasi-static increment (SI; see the module docstring).
 
-    speed: float = 0.05  # m/s, wall speed of the fast move
-    creep_s0: float = 2.5  # final approach length in units of s0 = tau/(ks r)
-    creep_steps: int = 3000  # steps of the final approach
-    unbalanced_tol: float = 1e-4  # equilibrium: unbalanced-force ratio below this
-    force_rtol: float = 1e-4  # ... and a relative force change below this
-    check_every: int = 100  # steps between equilibrium checks
-    max_relax_steps: int = 200000  # relaxation budget per phase
-    average_steps: int = 100  # C-D: steps over which the force is averaged
-    average_samples: int = 10  # force samples in the average
-    creep_profile: str = "linear"  # final approach: "linear" (constant speed) or "smooth"
-    creep_chunk: int = 50  # steps per piecewise-constant velocity of the smooth profile
-    deactivation: str = "release"  # a module past the end of its line: "release" | "remove"
+    Defaults and ranges: :data:`catomenv.defaults.PROGRAM` (the keys
+    :data:`~catomenv.defaults.APPROACH_KEYS`), shared with the config's ``program``.
+    """
+
+    speed: float = PROGRAM["speed"].default  # m/s, wall speed of the fast move
+    creep_s0: float = PROGRAM["creep_s0"].default  # final approach, units of s0 = tau/(ks r)
+    creep_steps: int = PROGRAM["creep_steps"].default  # steps of the final approach
+    unbalanced_tol: float = PROGRAM["unbalanced_tol"].default  # equilibrium: ratio below this
+    force_rtol: float = PROGRAM["force_rtol"].default  # ... and a relative force change below
+    check_every: int = PROGRAM["check_every"].default  # steps between equilibrium checks
+    max_relax_steps: int = PROGRAM["max_relax_steps"].default  # relaxation budget per phase
+    average_steps: int = PROGRAM["average_steps"].default  # C-D: steps of the force average
+    average_samples: int = PROGRAM["average_samples"].default  # force samples in the average
+    creep_profile: str = PROGRAM["creep_profile"].default  # "linear" (constant) or "smooth"
+    creep_chunk: int = PROGRAM["creep_chunk"].default  # steps per velocity of "smooth"
+    deactivation: str = PROGRAM["deactivation"].default  # past the line's end: release | remove
 
     def __post_init__(self):
-        check_choice("Approach.creep_profile", self.creep_profile, CREEP_PROFILES)
-        check_choice("Approach.deactivation", self.deactivation, DEACTIVATIONS)
-        check_int("Approach.creep_chunk", self.creep_chunk, 1, 10**6)
+        for k in APPROACH_KEYS:
+            PROGRAM[k].check(f"Approach.{k}", getattr(self, k))
 
     @classmethod
     def from_program(cls, p) -> Approach:
-        return cls(
-            speed=p.speed,
-            creep_s0=p.creep_s0,
-            creep_steps=p.creep_steps,
-            creep_profile=getattr(p, "creep_profile", "linear"),
-            unbalanced_tol=p.unbalanced_tol,
-            force_rtol=p.force_rtol,
-            check_every=p.check_every,
-            max_relax_steps=p.max_relax_steps,
-            average_steps=p.average_steps,
-            deactivation=getattr(p, "deactivation", "release"),
-        )
+        """The settings of a :class:`catomenv.config.ProgramConfig` (the others: defaults)."""
+        return cls(**{k: getattr(p, k) for k in APPROACH_KEYS if hasattr(p, k)})
 
 
 @dataclass
@@ -158,8 +151,8 @@ class QuasiStaticDriver:
         self,
         scene: Scene,
         *,
-        damping: float = 0.3,
-        dt_safety: float = 0.5,
+        damping: float = DEM["damping"].default,
+        dt_safety: float = DEM["dt_safety"].default,
         approach: Approach | None = None,
         track_energy: bool = False,
         skip_kinematic_pairs: bool | None = None,

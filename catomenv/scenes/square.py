@@ -42,9 +42,20 @@ import math
 import numpy as np
 
 from ..analytic import n_active_square
+from ..defaults import (
+    BACKEND_SCENE,
+    E_MODULE,
+    KS_RATIO,
+    MASS_MODULE,
+    MODULE,
+    MU_MODULE,
+    R_MODULE,
+    SCENE,
+    TAU_MODULE,
+)
 from ..errors import ConfigError
 from ..physics.state import ACTIVE, FIXED, STRONG, WEAK, MaterialTable
-from ..validation import check_choice, check_int, check_real
+from ..validation import check_choice
 from .lattice import LOWER_GROUP, UPPER_GROUP, BodyList
 from .scene import Scene
 
@@ -98,12 +109,12 @@ def build_square(
     Nx: int,
     window: str = "single",
     *,
-    r: float = 65e-6,
-    tau: float = 16e-12,
-    E: float = 100e6,
-    mu: float = 0.0,
-    ks_ratio: float = 0.3,
-    mass: float = 0.69e-9,
+    r: float = R_MODULE,
+    tau: float = TAU_MODULE,
+    E: float = E_MODULE,
+    mu: float = MU_MODULE,
+    ks_ratio: float = KS_RATIO,
+    mass: float = MASS_MODULE,
     name: str | None = None,
 ) -> Scene:
     """Build the ``Nz x Nx`` square linear actuator (see the module docstring).
@@ -111,10 +122,10 @@ def build_square(
     Parameters: Nz (modules between the planes, >= 2), Nx (layers, >= 1), window
     (``single``/``double``), r (m), tau (N m), E (Pa), mu (-), ks_ratio (-), mass (kg).
     """
-    Nz = check_int("Nz", Nz, 2, 512)
-    Nx = check_int("Nx", Nx, 1, 64)
+    Nz = BACKEND_SCENE["square"]["Nz"].check("Nz", Nz)
+    Nx = SCENE["Nx"].check("Nx", Nx)
     window = check_choice("window", window, ("single", "double"))
-    r = check_real("r", r, 0.0, None, lo_open=True, unit="m")
+    r = MODULE["r"].check("r", r)
     d = 2.0 * r
     bl = BodyList()
     ijz, ring = [], []

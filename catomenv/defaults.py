@@ -1,0 +1,315 @@
+"""One home for every numerical default and range check (SI units throughout).
+
+Read by the YAML configs (:mod:`catomenv.config`), the measurement programs
+(:class:`catomenv.measure.quasistatic.Approach` and ``QuasiStaticDriver``), the scene
+builders (:mod:`catomenv.scenes`), the backends (:mod:`catomenv.fidelity`) and the
+environments (:mod:`catomenv.envs`). Each parameter is one :class:`Param` row: its default,
+its allowed range and its unit; :meth:`Param.check` raises a ConfigError that names the
+parameter and the range (:mod:`catomenv.validation`).
+
+Tables:
+
+* :data:`MODULE`, :data:`ACTUATION` -- the module's material and torque (config sections
+  ``module`` and ``actuation``, the builders' and the backends' keyword arguments);
+* :data:`SCENE` -- the config section ``scene`` (sizes of the paper's scenes);
+* :data:`DEM` -- the integrator (config section ``dem``);
+* :data:`PROGRAM` -- the quasi-static loading program of Sec. 4.1, Fig. 7 (config section
+  ``program`` and :class:`~catomenv.measure.quasistatic.Approach`);
+* :data:`BACKEND_SCENE` -- the scene keyword arguments of every fidelity's backend (the
+  envs' scene kwargs), :data:`DEM_SCENE_LIMITS` -- where the DEM fidelities allow less;
+* :data:`ENV_DEM` -- the DEM settings of the env backends (elastic, rigid-frames), per
+  scene, where they differ from the measurement defaults;
+* :data:`ENV` -- the environments' options.
+
+Where two consumers use different values on purpose, both are here, named, with the
+reason (``ENV_DEM``, ``DEM_SCENE_LIMITS``, the per-scene ``mu`` of ``BACKEND_SCENE``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .errors import ConfigError
+from .validation import check_choice, check_int, check_keys, check_real
+
+#: the paper's module (Sec. 4): radius (m), actuation torque (N m), mass (kg)
+R_MODULE = 65e-6
+TAU_MODULE = 16e-12
+MASS_MODULE = 0.69e-9
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter: ``default``, allowed range and unit.
+
+    ``kind``: ``"real"`` (finite float in [lo, hi], ends open with ``lo_open``/``hi_open``;
+    None = unbounded), ``"int"`` (integer in [lo, hi]), ``"choice"`` (one of ``choices``)
+    or ``"bool"``.
+    """
+
+    default: Any
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    unit: str = ""
+    kind: str = "real"
+    choices: tuple = ()
+
+    def check(self, name: str, value: Any) -> Any:
+        """``value`` validated (ConfigError naming ``name`` and the allowed range)."""
+        if self.kind == "real":
+            return check_real(name, value, self.lo, self.hi, lo_open=self.lo_open,
+                              hi_open=self.hi_open, unit=self.unit)  # fmt: skip
+        if self.kind == "int":
+            return check_int(name, value, self.lo, self.hi)
+        if self.kind == "choice":
+            return check_choice(name, value, self.choices)
+        if not isinstance(value, (bool, np.bool_)):
+            raise ConfigError(f"{name} must be True or False, got {value!r}")
+        return bool(value)
+
+    def get(self, kw: Mapping, key: str, prefix: str = "") -> Any:
+        """``kw[key]`` (or the default) validated under the name ``prefix + key``."""
+        return self.check(prefix + key, kw.get(key, self.default))
+
+
+def _real(default, lo=None, hi=None, unit="", lo_open=False, hi_open=False) -> Param:
+    return Param(default, lo, hi, lo_open, hi_open, unit)
+
+
+def _int(default, lo=None, hi=None) -> Param:
+    return Param(default, lo, hi, kind="int")
+
+
+def _choice(default, choices) -> Param:
+    return Param(default, kind="choice", choices=tuple(choices))
+
+
+#: choices shared by several tables (catomenv.config re-exports them)
+CREEP_PROFILES = ("linear", "smooth")
+DEACTIVATIONS = ("release", "remove")
+PROGRAM_KINDS = ("lifting", "lifting_yield")
+
+# ---------------------------------------------------------------------------- the module
+MODULE = {
+    # kn = E r (Yade's Ip2); below 1e5 Pa the overlaps reach the radius, above 1e12 Pa the
+    # time step falls below 1e-12 s
+    "E": _real(100e6, 1e5, 1e12, "Pa"),
+    # Coulomb friction coefficient (tan of the friction angle); the configs allow up to 2,
+    # the backends' scene kwargs less (BACKEND_SCENE)
+    "mu": _real(0.0, 0.0, 2.0),
+    # ks/kn (Yade's 'poisson')
+    "ks_ratio": _real(0.3, 0.0, 1.0, lo_open=True),
+    "mass": _real(MASS_MODULE, 0.0, None, "kg", lo_open=True),
+    # module radius: from a nanometre to a metre
+    "r": _real(R_MODULE, 1e-9, 1.0, "m", lo_open=True),
+}
+#: the MODULE defaults as keyword defaults (scene builders)
+E_MODULE, MU_MODULE, KS_RATIO = (MODULE[k].default for k in ("E", "mu", "ks_ratio"))
+ACTUATION = {
+    # the torque of every active module: up to 1e5 times the paper's
+    "tau": _real(TAU_MODULE, 0.0, 1e-6, "N m", lo_open=True),
+}
+
+# ----------------------------------------------------------------------- config: scene
+SCENE = {
+    # square: modules between the planes (>= 2); pump: active modules in the column (>= 1)
+    "Nz": _int(8, 1, 512),
+    "Nx": _int(2, 1, 64),
+    "column_below": _int(2, 1, 64),
+    "column_above": _int(2, 1, 512),
+}
+#: smallest Nz of a square actuator (the pump's is SCENE["Nz"].lo = 1)
+SQUARE_MIN_NZ = 2
+
+# ------------------------------------------------------------------- config: dem, program
+DEM = {
+    # Cundall local damping (Yade's NewtonIntegrator)
+    "damping": _real(0.3, 0.0, 0.95),
+    # dt = dt_safety * the critical (P-wave) time step; the shipped scene configs use 0.8
+    # (0.9 for the primitives), the env backends 0.8 (ENV_DEM)
+    "dt_safety": _real(0.5, 0.0, 1.0, lo_open=True),
+    # density scaling (quasi-static forces unchanged)
+    "mass_scale": _real(1.0, 1e-3, 1e6),
+}
+PROGRAM = {
+    "kind": _choice("lifting_yield", PROGRAM_KINDS),
+    # measured elongations, units of r (dH_end_r >= dH_start_r is checked by the config)
+    "dH_start_r": _real(0.0, 0.0, 1e4),
+    "dH_end_r": _real(8.0, 0.0, 1e4),
+    "n_points": _int(81, 1, 100000),
+    # yield program: wall moved back by back_r * r
+    "back_r": _real(0.002, 0.0, 1.0, lo_open=True),
+    # wall speed of the fast move (A-B)
+    "speed": _real(0.05, 0.0, 100.0, "m/s", lo_open=True),
+    # final approach: length in units of s0 = tau / (ks r), steps, velocity profile. The
+    # default profile is the constant-speed one, so that a config that does not name it
+    # keeps the program it was measured with; every shipped scene config and the env
+    # backends (ENV_DEM) use "smooth" (about 50x more accurate on M-I at mu = 0.2)
+    "creep_s0": _real(2.5, 0.0, 1e6),
+    "creep_steps": _int(3000, 1, 10**8),
+    "creep_profile": _choice("linear", CREEP_PROFILES),
+    # equilibrium: unbalanced-force ratio below unbalanced_tol and a relative wall-force
+    # change below force_rtol between two checks check_every steps apart
+    "unbalanced_tol": _real(1e-4, 0.0, 1.0, lo_open=True),
+    "force_rtol": _real(1e-4, 0.0, 1.0, lo_open=True),
+    "check_every": _int(100, 1, 10**7),
+    # relaxation budget per phase, steps (then flagged not converged)
+    "max_relax_steps": _int(200000, 1, 10**9),
+    # C-D: steps over which the wall force is averaged, and the samples taken in them
+    "average_steps": _int(100, 1, 10**7),
+    "average_samples": _int(10, 1, 10**7),
+    # smooth profile: steps per piecewise-constant velocity
+    "creep_chunk": _int(50, 1, 10**6),
+    # a module past the end of its line: release (a free sphere) | remove (Eq. (1))
+    "deactivation": _choice("release", DEACTIVATIONS),
+}
+#: PROGRAM keys that are measurement settings of one increment
+#: (:class:`catomenv.measure.quasistatic.Approach`), the rest describe the program's points
+APPROACH_KEYS = ("speed", "creep_s0", "creep_steps", "unbalanced_tol", "force_rtol",
+                 "check_every", "max_relax_steps", "average_steps", "average_samples",
+                 "creep_profile", "creep_chunk", "deactivation")  # fmt: skip
+
+# ---------------------------------------------------------------- backends' scene kwargs
+#: Eq. (16) is capped at force_cap * tau / r per module (the alignment singularity); the
+#: analytic fidelity only, the DEM fidelities accept and ignore it
+FORCE_CAP = _real(20.0, 1.0, 1e6)
+_COMMON = {"E": MODULE["E"], "r": MODULE["r"], "tau": ACTUATION["tau"], "force_cap": FORCE_CAP}
+#: the backends' mu: [0, 1] for the M-I scenes; [0, 0.3] for the pump, whose Eq. (25) with
+#: the sliding signs of Eqs. (30)-(32) assumes no wedging, mu < mu-bar = 0.316 (A.2.1)
+MU_M1 = _real(0.1, 0.0, 1.0)
+MU_PUMP = _real(0.04, 0.0, 0.3)
+BACKEND_SCENE = {
+    "square": {"Nz": _int(8, SQUARE_MIN_NZ, 512), "Nx": SCENE["Nx"],
+               "window": _int(1, 1, 2), "mu": MU_M1, **_COMMON},  # fmt: skip
+    # reattachments before the last fixed module of the line
+    "primitive": {"n_reattach": _int(1, 0, 10000), "mu": MU_M1, **_COMMON},
+    # stroke in cycles of 2r
+    "pump": {"Nz": _int(10, 1, 512), "n_cycles": _int(2, 1, 10000), "mu": MU_PUMP, **_COMMON},
+}
+#: the DEM fidelities build n_reattach (pump: n_cycles + 1) fixed modules above the start:
+#: at least one to roll onto, at most the lattices' 512 (as Nz)
+DEM_SCENE_LIMITS = {"n_reattach": (1, 512), "n_cycles": (1, 512)}
+
+#: DEM keyword arguments of the env backends (elastic, rigid-frames): the module, the
+#: integrator and one increment of the program
+DEM_KWARGS = ("ks_ratio", "damping", "dt_safety", "mass", "creep_s0", "creep_steps",
+              "creep_profile", "unbalanced_tol", "force_rtol", "speed",
+              "max_relax_steps")  # fmt: skip
+#: their defaults where they differ from MODULE, DEM and PROGRAM, per scene ("all": every
+#: scene). As the shipped scene configs: the smooth final approach and dt_safety = 0.8;
+#: square: creep_s0 = 10 and tolerances 1e-3 (the elastic frames' compliance, see
+#: measure.quasistatic.creep_factor), pump: speed 0.5 m/s and creep_s0 = 30. Not as the
+#: configs: the relaxation budget is 30000 steps per phase (an env step's cost; a
+#: structure without load -- every torque zero or every module released -- has no
+#: meaningful unbalanced-force ratio and would run into any budget; loaded scenes converge
+#: within it, the 10-module pump in < 15000 steps per increment) and the pump keeps the
+#: tolerances 1e-4 (its configs: 1e-3).
+ENV_DEM = {
+    "all": {"creep_profile": "smooth", "dt_safety": 0.8, "max_relax_steps": 30000},
+    "square": {"creep_s0": 10.0, "unbalanced_tol": 1e-3, "force_rtol": 1e-3},
+    "pump": {"speed": 0.5, "creep_s0": 30.0},
+    "primitive": {},
+}
+#: the env backends' ranges where they are narrower than PROGRAM's (a budget below 100
+#: steps is less than one equilibrium check of the default check_every)
+ENV_DEM_LIMITS = {"max_relax_steps": (100, 10**9)}
+
+
+def _dem_param(name: str) -> Param:
+    for table in (MODULE, DEM, PROGRAM):
+        if name in table:
+            return table[name]
+    raise KeyError(name)
+
+
+def env_dem_defaults(scene: str) -> dict[str, Any]:
+    """Default DEM keyword arguments of an env backend of ``scene`` (see :data:`ENV_DEM`)."""
+    out = {k: _dem_param(k).default for k in DEM_KWARGS}
+    out.update(ENV_DEM["all"])
+    out.update(ENV_DEM[scene])
+    return out
+
+
+def backend_kwargs(scene: str, kw: Mapping, dem: bool = False) -> dict[str, Any]:
+    """Validated scene keyword arguments of a backend (defaults filled in).
+
+    ``dem``: the DEM fidelities' kwargs (also :data:`DEM_KWARGS`, and the
+    :data:`DEM_SCENE_LIMITS`); else the analytic fidelity's. Unknown keys are refused by
+    name, every value is range-checked (ConfigError naming the kwarg and its range).
+    """
+    check_choice("scene", scene, BACKEND_SCENE)
+    table = BACKEND_SCENE[scene]
+    allowed = tuple(table) + (DEM_KWARGS if dem else ())
+    check_keys(f"{scene} scene kwargs" + (" (DEM)" if dem else ""), kw, allowed)
+    out = {k: p.get(kw, k) for k, p in table.items()}
+    if not dem:
+        return out
+    for k, (lo, hi) in DEM_SCENE_LIMITS.items():
+        if k in out:
+            out[k] = check_int(k, out[k], lo, hi)
+    dflt = env_dem_defaults(scene)
+    for k in DEM_KWARGS:
+        p = _dem_param(k)
+        if k in ENV_DEM_LIMITS:
+            p = Param(p.default, *ENV_DEM_LIMITS[k], kind=p.kind)
+        out[k] = p.check(k, kw.get(k, dflt[k]))
+    return out
+
+
+# ------------------------------------------------------------------------ environments
+#: steps per cycle of 2r at the default wall increment (dH = 2r / ENV_STEPS_PER_CYCLE)
+ENV_STEPS_PER_CYCLE = 32
+#: default payload of the lift task, per module, in units of tau / r
+ENV_PAYLOAD_PER_MODULE = 0.5
+#: default max_steps = ENV_MAX_STEPS_FACTOR * ceil(stroke / dH) + stall_limit
+ENV_MAX_STEPS_FACTOR = 2
+ENV = {
+    "task": _choice("push", ("push", "lift")),
+    # wall increment per step (m): (0, r]; None: 2r / ENV_STEPS_PER_CYCLE
+    "dH": _real(None, 0.0, None, "m", lo_open=True),
+    # lift payload (N) >= 0; None: ENV_PAYLOAD_PER_MODULE * n_active * tau / r
+    "payload": _real(None, 0.0, None, "N"),
+    "w_energy": _real(0.0, 0.0, 1e3),
+    "time_mode": _choice("quasi_static", ("quasi_static", "dynamic")),
+    # DEM steps per env step (dynamic time mode)
+    "control_interval": _int(1000, 1, 10**9),
+    # wall speed of the dynamic time mode: at 1e-3 m/s the Cundall-damped DEM modules of
+    # the primitive and the pump cannot keep up with the wall and lose contact
+    "wall_velocity": _real(1e-4, 0.0, 10.0, "m/s", lo_open=True),
+    # None: ENV_MAX_STEPS_FACTOR * ceil(stroke / dH) + stall_limit
+    "max_steps": _int(None, 1, 10**9),
+    "stall_limit": _int(8, 1, 10**6),
+    "random_start": Param(False, kind="bool"),
+    "action_format": _choice("box", ("box", "dict")),
+}
+
+
+__all__ = [
+    "Param",
+    "R_MODULE",
+    "TAU_MODULE",
+    "MASS_MODULE",
+    "MODULE",
+    "E_MODULE",
+    "MU_MODULE",
+    "KS_RATIO",
+    "ACTUATION",
+    "SCENE",
+    "DEM",
+    "PROGRAM",
+    "APPROACH_KEYS",
+    "BACKEND_SCENE",
+    "DEM_SCENE_LIMITS",
+    "DEM_KWARGS",
+    "ENV_DEM",
+    "ENV_DEM_LIMITS",
+    "ENV",
+    "backend_kwargs",
+    "env_dem_defaults",
+]
