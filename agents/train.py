@@ -1,12 +1,20 @@
-"""Train PPO or SAC (Stable-Baselines3) on a catomenv env from a YAML config.
+"""Train PPO or SAC on a catomenv env from a YAML config, with Stable-Baselines3 or RLlib.
 
 Usage::
 
     python agents/train.py configs/train_ppo_pump.yaml [--total-timesteps N] [--out DIR]
-                                                       [--seed S] [--no-progress]
+                                                       [--seed S] [--engine sb3|rllib]
+                                                       [--no-progress]
 
 Config keys (YAML mapping):
 
+* ``engine`` (default "sb3"): the training library, one function per engine in
+  :data:`ENGINES` -- "sb3" (Stable-Baselines3, below) or "rllib" (Ray RLlib, extra
+  ``rllib``; :func:`catomenv.integrations.rllib.train`, which reads the same keys: SB3
+  names in ``algo_kwargs`` are mapped, ``n_envs`` copies per env runner, and an optional
+  ``rllib:`` section sets ``num_env_runners``, ``num_envs_per_env_runner``,
+  ``num_cpus_per_env_runner``, ``sample_timeout_s``, ``rollout_fragment_length``,
+  ``address``, ``num_cpus``). The same YAML trains on either engine.
 * ``algo``: "ppo" or "sac".
 * ``env_id``: a registered id (e.g. ``catomenv/PumpActuator-v0``); ``env_kwargs``: its
   kwargs (scene size, mu, task, w_energy, ...).
@@ -18,8 +26,9 @@ Config keys (YAML mapping):
   ``algo_kwargs`` (passed to the SB3 constructor), ``out`` (output directory, default
   ``out/train/<config name>``).
 
-Writes ``<out>/model.zip``, TensorBoard logs under ``<out>/tb`` (``tensorboard --logdir
-<out>/tb``), the resolved config ``<out>/config.yaml``. Shows a tqdm progress bar.
+SB3 writes ``<out>/model.zip`` and TensorBoard logs under ``<out>/tb`` (``tensorboard
+--logdir <out>/tb``); RLlib writes ``<out>/rllib_checkpoint`` and ``<out>/progress.csv``.
+Both write the resolved config ``<out>/config.yaml`` and show a tqdm progress bar.
 """
 
 from __future__ import annotations
@@ -32,6 +41,8 @@ import numpy as np
 import yaml
 
 ALLOWED = (
+    "engine",
+    "rllib",
     "algo",
     "env_id",
     "env_kwargs",
@@ -56,6 +67,8 @@ def load_config(path: str) -> dict:
     if not isinstance(cfg, dict):
         raise ConfigError(f"{path}: the config must be a mapping")
     check_keys(path, cfg, ALLOWED)
+    cfg["engine"] = check_choice("engine", cfg.get("engine", "sb3"), tuple(ENGINES))
+    cfg["rllib"] = dict(cfg.get("rllib") or {})
     cfg["algo"] = check_choice("algo", cfg.get("algo", "ppo"), ("ppo", "sac"))
     cfg["multiagent"] = bool(cfg.get("multiagent", False))
     if cfg["multiagent"]:
@@ -155,7 +168,18 @@ class TqdmProgress:
 
 
 def train(cfg: dict, progress: bool = True):
-    """Train per ``cfg`` (see module docstring); return (model, path of model.zip)."""
+    """Train per ``cfg`` on its ``engine`` (see module docstring); return (what the engine
+    trained, path of the saved policy)."""
+    return ENGINES[cfg.get("engine", "sb3")](cfg, progress)
+
+
+def _write_config(cfg: dict) -> None:
+    with open(os.path.join(cfg["out"], "config.yaml"), "w") as fh:
+        yaml.safe_dump(cfg, fh, sort_keys=False)
+
+
+def train_sb3(cfg: dict, progress: bool = True):
+    """Stable-Baselines3: return (model, path of model.zip)."""
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.utils import set_random_seed
 
@@ -182,10 +206,23 @@ def train(cfg: dict, progress: bool = True):
     )
     path = os.path.join(cfg["out"], "model.zip")
     model.save(path)
-    with open(os.path.join(cfg["out"], "config.yaml"), "w") as fh:
-        yaml.safe_dump(cfg, fh, sort_keys=False)
+    _write_config(cfg)
     venv.close()
     return model, path
+
+
+def train_rllib(cfg: dict, progress: bool = True):
+    """RLlib (:func:`catomenv.integrations.rllib.train`): return (progress rows, checkpoint
+    directory)."""
+    from catomenv.integrations.rllib import train as train_on_rllib
+
+    rows, path = train_on_rllib(cfg, progress=progress)
+    _write_config(cfg)
+    return rows, path
+
+
+#: engine name -> training function (cfg, progress) -> (result, saved path)
+ENGINES = {"sb3": train_sb3, "rllib": train_rllib}
 
 
 def main(argv=None) -> int:
@@ -196,6 +233,7 @@ def main(argv=None) -> int:
     p.add_argument("--total-timesteps", type=int, default=None, help="override the config")
     p.add_argument("--seed", type=int, default=None, help="override the config")
     p.add_argument("--out", default=None, help="output directory (override the config)")
+    p.add_argument("--engine", default=None, choices=("sb3", "rllib"), help="override the config")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     a = p.parse_args(argv)
     try:
@@ -206,6 +244,8 @@ def main(argv=None) -> int:
             cfg["seed"] = a.seed
         if a.out is not None:
             cfg["out"] = a.out
+        if a.engine is not None:
+            cfg["engine"] = a.engine
         _, path = train(cfg, progress=not a.no_progress)
     except CatomenvError as exc:
         print(f"train: error: {exc}", file=sys.stderr)

@@ -19,6 +19,7 @@ COMMANDS = {
     "analytic": "rigid quasi-static force curves of the Appendix (CSV + PNG)",
     "reproduce": "reproduce one of the paper's figures (CSV + PNG + table)",
     "measure": "run a quasi-static DEM measurement program on a scene config",
+    "sweep": "measure a parameter grid over a scene config (local pool or Ray)",
     "bench": "benchmarks (dem, env, accuracy): print a table and write JSON",
 }
 

@@ -307,12 +307,16 @@ def config_from_dict(data: dict[str, Any]) -> Config:
 
 
 def load_config(path: str | Path) -> Config:
-    """Read and validate a YAML config file (see the module docstring for the keys)."""
+    """Read and validate a YAML config file (see the module docstring for the keys).
+
+    A path that does not exist but names a shipped config (``configs/pump_nz10.yaml``,
+    ``pump_nz10``) reads the shipped file (:func:`catomenv.resources.resolve_config`).
+    """
     import yaml
 
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"config file {str(p)!r} does not exist")
+    from .resources import resolve_config
+
+    p = resolve_config(path)
     try:
         data = yaml.safe_load(p.read_text())
     except yaml.YAMLError as exc:
@@ -324,8 +328,11 @@ def load_config(path: str | Path) -> Config:
 
 
 def configs_dir() -> Path:
-    """The repository's ``configs/`` directory (one YAML per paper scene)."""
-    return Path(__file__).resolve().parent.parent / "configs"
+    """The shipped ``configs/`` directory (one YAML per paper scene), in a checkout or an
+    installed wheel alike (:mod:`catomenv.resources`)."""
+    from .resources import configs_dir as _configs_dir
+
+    return _configs_dir()
 
 
 __all__ = [

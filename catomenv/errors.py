@@ -33,3 +33,8 @@ class InstabilityError(CatomenvError, RuntimeError):
 
 class WedgedError(CatomenvError):
     """A quasi-static program could not proceed because the structure is wedged by friction."""
+
+
+class EngineError(CatomenvError, RuntimeError):
+    """A sweep or training engine cannot run: a missing optional extra (``ray``, ``rllib``),
+    a worker whose catomenv differs from the driver's, an unreachable cluster."""

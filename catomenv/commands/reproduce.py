@@ -3,7 +3,9 @@
 A figure module ``catomenv/figures/figNN.py`` defines ``TITLE`` (one line) and
 ``run(out_dir: pathlib.Path, quick: bool = False) -> list[dict]``, which writes
 ``figNN.csv`` and ``figNN.png`` into ``out_dir`` and returns the rows of the summary table
-that is printed here (and written as ``figNN_table.md``).
+that is printed here (and written as ``figNN_table.md``). The DEM runs of a figure go
+through :func:`catomenv.figures._dem.run_many`, which uses the engine chosen here
+(``--engine local|ray``, ``--workers``, ``--address``; :mod:`catomenv.sweep`).
 """
 
 from __future__ import annotations
@@ -36,6 +38,9 @@ def add_arguments(p):
     p.add_argument("--out", default="out", help="output directory (default: out/)")
     p.add_argument("--quick", action="store_true", help="coarser sampling, for smoke runs")
     p.add_argument("--list", action="store_true", help="list the reproducible figures")
+    from .sweep import add_engine_arguments
+
+    add_engine_arguments(p)  # the figure sweeps run on this engine (catomenv.sweep)
 
 
 def format_table(rows: list[dict]) -> str:
@@ -64,7 +69,11 @@ def run(args) -> int:
     module = importlib.import_module(figs[args.figure])
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    rows = module.run(out, quick=args.quick)
+    from ..sweep import use_engine
+    from .sweep import engine_from_args
+
+    with engine_from_args(args) as engine, use_engine(engine):
+        rows = module.run(out, quick=args.quick)
     table = format_table(rows)
     (out / f"{args.figure}_table.md").write_text(f"# {module.TITLE}\n\n{table}\n")
     print(f"# {module.TITLE}")

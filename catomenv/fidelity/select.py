@@ -32,8 +32,11 @@ BENCH_SCENE = {"primitive_m1": "mi", "square": "square", "pump": "pump"}
 
 
 def default_table_path() -> Path:
-    """``docs/speed-vs-error.json`` of the repository."""
-    return Path(__file__).resolve().parents[2] / "docs" / "speed-vs-error.json"
+    """The shipped ``docs/speed-vs-error.json`` (checkout or installed wheel,
+    :func:`catomenv.resources.fidelity_table_path`)."""
+    from ..resources import fidelity_table_path
+
+    return fidelity_table_path()
 
 
 def load_table(path: str | Path | None = None) -> list[dict]:

@@ -1,44 +1,54 @@
-"""Shared machinery of the DEM figure reproductions: parallel runs, tables, plots.
+"""Shared machinery of the DEM figure reproductions: sweeps, tables, plots.
 
-Sweeps run on a local process pool (``CATOMENV_WORKERS`` workers, default all cores);
-each job is one config measured by :func:`catomenv.measure.measure_curve`.
+The DEM runs of a figure go through :func:`run_many` and so through a sweep engine
+(:mod:`catomenv.sweep`): the one ``catomenv reproduce --engine local|ray`` made current,
+else a local engine (``CATOMENV_WORKERS`` workers, default the usable cores). Each job is
+one config measured by :func:`catomenv.measure.measure_curve`; the numbers do not depend on
+the engine.
 """
 
 from __future__ import annotations
 
-import os
-from concurrent.futures import ProcessPoolExecutor
-
 import numpy as np
 
 from ..config import Config, configs_dir, load_config
+from ..errors import CatomenvError
 
 
 def base_config(name: str) -> Config:
-    """Load ``configs/<name>.yaml``."""
+    """Load the shipped ``configs/<name>.yaml``."""
     return load_config(configs_dir() / f"{name}.yaml")
 
 
-def _job(cfg: Config):
-    from ..measure import measure_curve
-
-    return measure_curve(cfg, progress=False)
-
-
 def run_many(cfgs: list[Config], workers: int | None = None) -> list[tuple[dict, dict]]:
-    """Measure every config (in parallel on a process pool); results in input order."""
-    n = workers or int(os.environ.get("CATOMENV_WORKERS", os.cpu_count() or 1))
-    n = max(1, min(n, len(cfgs)))
-    if n == 1:
-        return [_job(c) for c in cfgs]
+    """Measure every config on the current sweep engine; (columns, info) in input order.
+
+    A failed run stops the figure with its error (a figure needs every run).
+    """
+    from ..sweep import LocalEngine, current_engine
+
+    engine = current_engine() if workers is None else None
+    own = engine is None
+    engine = engine or LocalEngine(workers)
     from tqdm import tqdm
 
-    with ProcessPoolExecutor(max_workers=n) as ex:
-        futs = [ex.submit(_job, c) for c in cfgs]
-        out = []
-        for f in tqdm(futs, desc="DEM runs", unit="run", leave=False):
-            out.append(f.result())
-    return out
+    results: list = [None] * len(cfgs)
+    try:
+        engine.prepare(cfgs)
+        bar = tqdm(total=len(cfgs), desc="DEM runs", unit="run", leave=False,
+                   disable=len(cfgs) < 2)  # fmt: skip
+        with bar:
+            for i, res in engine.imap(cfgs):
+                results[i] = res
+                bar.update(1)
+    finally:
+        if own:
+            engine.close()
+    for cfg, res in zip(cfgs, results):
+        if res["status"] != "ok":
+            raise CatomenvError(f"DEM run {cfg.name} failed on the {engine.name} engine: "
+                                f"{res['error']}")  # fmt: skip
+    return [(res["columns"], res["info"]) for res in results]
 
 
 def long_table(runs: list[tuple[str, Config, dict]]) -> dict[str, np.ndarray]:
