@@ -21,7 +21,8 @@ from ..errors import ConfigError
 def parse_grid(items: list[str]) -> dict[str, list]:
     """``["module.mu=0.1,0.2", "scene.window=single,double"]`` -> ``{key: [values]}``.
 
-    Values are read as YAML scalars (``0.1``, ``1e8``, ``double``, ``true``); keys must be
+    Values are read as YAML scalars (``0.1``, ``double``, ``true``; ``1e8`` as a number,
+    which YAML 1.1 would leave a string); keys must be
     distinct and each needs at least one value.
     """
     import yaml
@@ -38,8 +39,18 @@ def parse_grid(items: list[str]) -> dict[str, list]:
         values = [v.strip() for v in vals.split(",")]
         if not vals.strip() or any(v == "" for v in values):
             raise ConfigError(f"--grid {key} needs a comma-separated list of values, got {vals!r}")
-        grid[key] = [yaml.safe_load(v) for v in values]
+        grid[key] = [_scalar(yaml.safe_load(v)) for v in values]
     return grid
+
+
+def _scalar(v):
+    """YAML 1.1 reads ``1e8`` as a string; a grid value that reads as a number is one."""
+    if isinstance(v, str):
+        try:
+            return float(v)
+        except ValueError:
+            return v
+    return v
 
 
 def config_hash(cfg) -> str:

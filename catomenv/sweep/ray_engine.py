@@ -29,7 +29,7 @@ import ray
 from ..errors import EngineError
 from ..validation import check_int
 from .engines import Engine
-from .worker import failure, identity, limit_numba_threads, run_point, same_code, warm_up
+from .worker import failure, identity, run_point, same_code
 
 #: runs queued on each actor at a time (the second hides the driver round trip)
 IN_FLIGHT = 2
@@ -37,17 +37,27 @@ IN_FLIGHT = 2
 
 @ray.remote(num_cpus=1)
 class SweepWorker:
-    """A warm Ray actor: compiled in ``__init__``, then runs ``fn(cfg)`` per call."""
+    """A warm Ray actor: compiled in ``__init__``, then runs ``fn(cfg)`` per call.
+
+    Ray ships this class by value; its methods import what they run from the catomenv
+    installed on the worker's node, so :meth:`identity` reports that installation.
+    """
 
     def __init__(self, warm_cfgs: list):
-        limit_numba_threads(1)
-        self._warmed = warm_up(warm_cfgs)
+        from catomenv.sweep import worker
+
+        worker.limit_numba_threads(1)
+        self._warmed = worker.warm_up(warm_cfgs)
 
     def identity(self) -> dict:
-        return identity()
+        from catomenv.sweep import worker
+
+        return worker.identity()
 
     def prepare(self, cfgs: list) -> None:
-        self._warmed = warm_up(cfgs, self._warmed)
+        from catomenv.sweep import worker
+
+        self._warmed = worker.warm_up(cfgs, self._warmed)
 
     def run(self, fn: Callable, item):
         return fn(item)
