@@ -11,6 +11,8 @@ def ray_local():
     )
     if ray.is_initialized():
         ray.shutdown()
-    ray.init(num_cpus=2, include_dashboard=False, logging_level="warning", log_to_driver=False)
+    # address="local": a new Ray of our own even if a cluster runs on this machine
+    ray.init(address="local", num_cpus=2, include_dashboard=False, logging_level="warning",
+             log_to_driver=False)  # fmt: skip
     yield ray
     ray.shutdown()

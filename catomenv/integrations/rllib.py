@@ -265,7 +265,8 @@ def algo_config(
         env_name, mode = SINGLE_AGENT_ENV, "vector_entry_point"
     ak = dict(algo_kwargs or {})
     names = PPO_KWARGS if algo == "ppo" else SAC_KWARGS
-    unknown = sorted(set(ak) - set(names) - ({"n_steps"} if algo == "ppo" else set()))
+    extra = {"n_steps"} if algo == "ppo" else {"learning_rate"}
+    unknown = sorted(set(ak) - set(names) - extra)
     if unknown:
         raise ConfigError(
             f"algo_kwargs {unknown} have no RLlib {algo.upper()} equivalent; "
@@ -315,7 +316,7 @@ def _init_ray(rl: dict) -> bool:
     kw = {"include_dashboard": False, "logging_level": "warning"}
     if address is None and rl.get("num_cpus"):
         kw["num_cpus"] = int(rl["num_cpus"])
-    ray.init(address=address, **kw)
+    ray.init(address=address or "local", **kw)
     return True
 
 

@@ -93,15 +93,26 @@ class LocalEngine(Engine):
 
     name = "local"
 
-    def __init__(self, workers: int | None = None, max_retries: int = 2):
+    def __init__(
+        self, workers: int | None = None, max_retries: int = 2, start_method: str | None = None
+    ):
+        from ..validation import check_choice
+
         self.workers = check_int("workers", workers or default_workers(), 1, 4096)
         self.max_retries = check_int("max_retries", max_retries, 0, 100)
         self._warmed: set = set()
         methods = mp.get_all_start_methods()
-        self._ctx = mp.get_context("fork" if "fork" in methods else "spawn")
+        if start_method is None:
+            start_method = "fork" if "fork" in methods else "spawn"
+        self.start_method = check_choice("start_method", start_method, methods)
+        self._ctx = mp.get_context(self.start_method)
+
+    def describe(self) -> dict:
+        return {**super().describe(), "start_method": self.start_method}
 
     def prepare(self, cfgs: Sequence) -> None:
-        if self.workers > 1 and len(cfgs) > 1:
+        # compiled code survives a fork only; spawned children load Numba's cache anyway
+        if self.workers > 1 and len(cfgs) > 1 and self.start_method == "fork":
             self._warmed = warm_up(cfgs, self._warmed)
 
     def _pool(self) -> ProcessPoolExecutor:

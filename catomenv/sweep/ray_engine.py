@@ -9,9 +9,10 @@
   and its runs are retried on it; a run lost more often than that is recorded as failed.
 * The driver refuses to start if any actor runs another catomenv (version or source hash,
   :func:`~catomenv.sweep.worker.identity`) than the driver: results would silently mix.
-* ``address`` (or ``RAY_ADDRESS``) connects to an existing cluster; without it, a local Ray
-  is started and shut down with the engine. A Ray session that is already initialised
-  (e.g. by the caller) is used as it is and left running.
+* ``address`` (or ``RAY_ADDRESS``) connects to an existing cluster; without it, a new local
+  Ray is started (even if a cluster runs on this machine) and shut down with the engine.
+  A Ray session that is already initialised (e.g. by the caller) is used as it is and left
+  running.
 
 Install catomenv on every node (the same wheel); shipping it with ``runtime_env``
 ``py_modules`` works but makes Numba recompile in every job, because Numba keys its cache
@@ -92,7 +93,8 @@ class RayEngine(Engine):
         if not ray.is_initialized():
             kw = {"include_dashboard": False, "logging_level": "warning", **(init_kwargs or {})}
             try:
-                ray.init(address=self.address, **kw)
+                # "local": always a new local Ray, never a cluster that happens to run here
+                ray.init(address=self.address or "local", **kw)
             except (ConnectionError, RuntimeError, ValueError) as exc:
                 raise EngineError(
                     f"cannot connect to the Ray cluster at {self.address!r}: {exc}"

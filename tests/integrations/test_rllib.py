@@ -1,0 +1,162 @@
+"""catomenv.integrations.rllib: creators, seeds across runners, the multi-agent env, the SB3 ->
+RLlib config mapping, and PPO trained for two iterations single-agent (through
+agents/train.py, engine: rllib) and multi-agent with one shared policy. One local Ray
+(num_cpus=2) for the module. Skipped, with the reason, where RLlib is not installed."""
+
+import os
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("ray.rllib", reason="RLlib is not installed (pip install 'catomenv[rllib]')")
+
+import gymnasium as gym  # noqa: E402
+from ray.rllib.env.env_context import EnvContext  # noqa: E402
+
+import catomenv  # noqa: E402
+from catomenv.config import configs_dir  # noqa: E402
+from catomenv.errors import ConfigError  # noqa: E402
+from catomenv.integrations import rllib as cr  # noqa: E402
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "agents"))
+from train import load_config as load_train_config  # noqa: E402
+from train import train as train_py  # noqa: E402
+
+PUMP = "catomenv/PumpActuator-v0"
+KW = {"Nz": 4, "mu": 0.04, "random_start": True}
+
+
+def _native(seed, n=8):
+    v = gym.make_vec(PUMP, num_envs=n, vectorization_mode="vector_entry_point", **KW)
+    return v.reset(seed=seed)[0]
+
+
+def test_vector_creator_returns_the_native_env_seeded_without_overlap():
+    base, k = 10, 8
+    # plain seeding overlaps: runner 1 (seed base + 1) repeats runner 0's copies shifted by one
+    assert np.array_equal(_native(base)[1:], _native(base + 1)[:-1])
+    seen = []
+    for w in range(3):  # RLlib resets runner w's vector env with seed base + w
+        venv = cr.make_env({"env_id": PUMP, "env_kwargs": KW, "seed": base, "num_envs": k})
+        assert isinstance(venv.unwrapped, catomenv.envs.vector.CatomVectorEnv)
+        obs = venv.reset(seed=base + w)[0]
+        np.testing.assert_array_equal(obs, _native(base + w * k))  # copies base + wk + i
+        seen.append(obs)
+    assert not np.array_equal(seen[0][1:], seen[1][:-1])
+
+
+def test_vector_creator_falls_back_to_sync_for_dem_fidelities():
+    venv = cr.make_env({"env_id": "catomenv/PrimitiveMI-v0", "num_envs": 2, "seed": 0,
+                        "env_kwargs": {"fidelity": "rigid-frames"}})  # fmt: skip
+    assert isinstance(venv.unwrapped, gym.vector.SyncVectorEnv) and venv.num_envs == 2
+    venv.close()
+
+
+def test_single_env_creator_shifts_seeds_by_runner():
+    ctx = EnvContext({"env_id": PUMP, "env_kwargs": KW, "num_envs_per_env_runner": 8},
+                     worker_index=2)  # fmt: skip
+    env = cr.make_env(ctx)
+    ref = gym.make(PUMP, **KW)
+    # copy i of runner 2 is reset with seed + 2 + i: shifted to seed + 2 * 8 + i
+    np.testing.assert_array_equal(env.reset(seed=7)[0], ref.reset(seed=7 + 2 * 7)[0])
+    with pytest.raises(ConfigError, match="unknown key"):
+        cr.make_env({"env_id": PUMP, "envkwargs": {}})
+
+
+def test_multi_agent_env_fixed_order_per_agent_spaces_and_seed_shift():
+    from ray.rllib.utils.pre_checks.env import check_multiagent_environments
+
+    ctx = EnvContext({"scene": "pump", "env_kwargs": KW, "num_envs_per_env_runner": 3},
+                     worker_index=2)  # fmt: skip
+    env = cr.CatomMultiAgentEnv(ctx)
+    par = catomenv.parallel_env("pump", **KW)
+    assert env.possible_agents == par.possible_agents == [f"catom_{i}" for i in range(4)]
+    assert set(env.observation_spaces) == set(env.action_spaces) == set(env.possible_agents)
+    assert env.observation_spaces["catom_3"].shape == (14,)
+    assert env.action_spaces["catom_0"].shape == (2,)
+    check_multiagent_environments(env)
+    obs, _ = env.reset(seed=5)
+    ref, _ = par.reset(seed=5 + 2 * (3 - 1))
+    assert list(obs) == env.possible_agents
+    for a in env.possible_agents:
+        np.testing.assert_array_equal(obs[a], ref[a])
+    act = {a: np.ones(2, np.float32) for a in env.possible_agents}
+    _, rew, term, trunc, _ = env.step(act)
+    assert len(set(rew.values())) == 1 and "__all__" in term and "__all__" in trunc
+
+
+def test_sb3_config_maps_onto_rllib():
+    cfg = cr.algo_config("ppo", env_id=PUMP, env_kwargs=KW, n_envs=4, seed=3,
+                         algo_kwargs={"n_steps": 128, "batch_size": 64, "n_epochs": 3,
+                                      "learning_rate": 1e-3, "gamma": 0.9, "ent_coef": 0.01},
+                         policy_kwargs={"net_arch": [32, 16]})  # fmt: skip
+    assert cfg.train_batch_size_per_learner == 128 * 4
+    assert (cfg.minibatch_size, cfg.num_epochs, cfg.lr, cfg.gamma, cfg.entropy_coeff) == (
+        64, 3, 1e-3, 0.9, 0.01)  # fmt: skip
+    assert cfg.num_envs_per_env_runner == 4 and cfg.gym_env_vectorize_mode == "vector_entry_point"
+    assert cfg.sample_timeout_s is None and cfg.rollout_fragment_length == "auto"
+    assert cfg.seed == 3 and cfg.env_config["seed"] == 3 and cfg.env == cr.SINGLE_AGENT_ENV
+    assert cfg.model_config["fcnet_hiddens"] == [32, 16]
+    sac = cr.algo_config("sac", env_id=PUMP, algo_kwargs={"learning_rate": 2e-4,
+                                                          "learning_starts": 500})  # fmt: skip
+    assert (sac.actor_lr, sac.critic_lr, sac.num_steps_sampled_before_learning_starts) == (
+        2e-4, 2e-4, 500)  # fmt: skip
+    with pytest.raises(ConfigError, match=r"algo_kwargs \['use_sde'\]"):
+        cr.algo_config("ppo", env_id=PUMP, algo_kwargs={"use_sde": True})
+    with pytest.raises(ConfigError, match="ppo only"):
+        cr.algo_config("sac", multi_agent=True, scene="pump")
+    with pytest.raises(ConfigError, match="unknown key"):
+        cr.algo_config("ppo", env_id=PUMP, rllib={"num_runners": 2})
+
+
+@pytest.mark.parametrize("name", ["train_ppo_pump", "train_sac_pump",
+                                  "train_ppo_square_multiagent"])  # fmt: skip
+def test_shipped_training_configs_build_an_rllib_config(name):
+    cfg = load_train_config(str(configs_dir() / f"{name}.yaml"))
+    ac = cr.algo_config(cfg["algo"], env_id=cfg.get("env_id"), scene=cfg.get("scene"),
+                        env_kwargs=cfg["env_kwargs"], multi_agent=cfg["multiagent"],
+                        n_envs=cfg["n_envs"], seed=cfg["seed"], algo_kwargs=cfg["algo_kwargs"],
+                        policy_kwargs=cfg["policy_kwargs"])  # fmt: skip
+    assert ac.seed == cfg["seed"] and ac.num_envs_per_env_runner == cfg["n_envs"]
+    assert ac.is_multi_agent == cfg["multiagent"]
+
+
+def test_train_py_trains_single_agent_ppo_on_rllib(ray_local, tmp_path):
+    cfg = load_train_config(str(configs_dir() / "train_ppo_pump.yaml"))
+    cfg.update(engine="rllib", out=str(tmp_path), total_timesteps=2 * 8 * 32, n_envs=8,
+               env_kwargs={**cfg["env_kwargs"], "Nz": 4, "n_cycles": 1})  # fmt: skip
+    cfg["algo_kwargs"].update(n_steps=32, batch_size=128, n_epochs=2)
+    rows, path = train_py(cfg, progress=False)
+    assert [r["iteration"] for r in rows] == [1, 2]
+    assert rows[-1]["env_steps"] >= cfg["total_timesteps"]
+    assert np.isfinite(rows[-1]["episode_return_mean"])  # episodes of 32 steps have ended
+    assert rows[-1]["return_per_agent"] == rows[-1]["episode_return_mean"]
+    assert os.path.isdir(path) and os.listdir(path)
+    assert (tmp_path / "progress.csv").read_text().startswith("iteration,env_steps")
+    assert (tmp_path / "config.yaml").exists()
+
+
+def test_multi_agent_ppo_with_one_shared_policy_trains_two_iterations(ray_local):
+    import torch
+
+    ac = cr.ppo_config(scene="pump", env_kwargs={"Nz": 3, "mu": 0.04, "n_cycles": 1},
+                       multi_agent=True, n_envs=2, seed=0,
+                       algo_kwargs={"n_steps": 64, "batch_size": 64, "n_epochs": 2})  # fmt: skip
+    algo = ac.build_algo()
+    try:
+        module = algo.get_module("shared")
+        assert set(algo.env_runner.module.keys()) == {"shared"}  # one policy for all
+        w0 = [p.detach().clone() for p in module.parameters()]
+        results = [algo.train() for _ in range(2)]
+        w1 = list(algo.get_module("shared").parameters())
+        assert any(not torch.equal(a, b) for a, b in zip(w0, w1))  # the policy was updated
+        er = results[-1]["env_runners"]
+        assert er["num_env_steps_sampled_lifetime"] >= 2 * 128
+        # the multi-agent return is the shared reward summed over the 3 agents
+        per_agent = er["agent_episode_returns_mean"]
+        assert sorted(per_agent) == ["catom_0", "catom_1", "catom_2"]
+        assert np.isclose(er["episode_return_mean"], sum(per_agent.values()), rtol=1e-6)
+        assert np.allclose(list(per_agent.values()), er["episode_return_mean"] / 3, rtol=1e-6)
+    finally:
+        algo.stop()
