@@ -69,10 +69,12 @@ def run(args) -> int:
     module = importlib.import_module(figs[args.figure])
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    from ..sweep import use_engine
+    from ..sweep.engines import LazyEngine, use_engine
     from .sweep import engine_from_args
 
-    with engine_from_args(args) as engine, use_engine(engine):
+    if args.address and args.engine != "ray":
+        engine_from_args(args)  # the usage error, before any figure runs
+    with LazyEngine(lambda: engine_from_args(args), args.engine) as engine, use_engine(engine):
         rows = module.run(out, quick=args.quick)
     table = format_table(rows)
     (out / f"{args.figure}_table.md").write_text(f"# {module.TITLE}\n\n{table}\n")

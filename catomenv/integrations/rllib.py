@@ -356,9 +356,13 @@ def train(cfg: dict, progress: bool = True) -> tuple[list[dict], str]:
     os.makedirs(cfg["out"], exist_ok=True)
     total = int(cfg["total_timesteps"])
     algo = ac.build_algo()
-    rows = []
+    rows: list[dict] = []
     t0 = time.perf_counter()
     bar = tqdm(total=total, unit="step", disable=not progress, file=sys.stderr)
+    fh = open(os.path.join(cfg["out"], "progress.csv"), "w", newline="")
+    fields = ["iteration", "env_steps", "episode_return_mean", "return_per_agent", "time_s"]
+    log = csv.DictWriter(fh, fieldnames=fields)
+    log.writeheader()
     try:
         steps = 0
         while steps < total:
@@ -370,17 +374,15 @@ def train(cfg: dict, progress: bool = True) -> tuple[list[dict], str]:
             rows.append({"iteration": res["training_iteration"], "env_steps": steps,
                          "episode_return_mean": ret, "return_per_agent": ret / n_agents,
                          "time_s": time.perf_counter() - t0})  # fmt: skip
+            log.writerow(rows[-1])  # as it goes: a killed run keeps its curve
+            fh.flush()
             bar.n = min(steps, total)
             bar.refresh()
         path = os.path.abspath(os.path.join(cfg["out"], "rllib_checkpoint"))
         algo.save_to_path(path)
     finally:
         bar.close()
-        if rows:
-            with open(os.path.join(cfg["out"], "progress.csv"), "w", newline="") as fh:
-                w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-                w.writeheader()
-                w.writerows(rows)
+        fh.close()
         algo.stop()
         if started:
             ray.shutdown()

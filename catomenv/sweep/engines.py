@@ -187,6 +187,39 @@ def make_engine(
     return RayEngine(workers, address=address, max_restarts=max_retries)
 
 
+class LazyEngine(Engine):
+    """An engine made by ``factory()`` on first use (``catomenv reproduce --engine ray`` of
+    a figure without DEM sweeps then never starts Ray)."""
+
+    def __init__(self, factory: Callable[[], Engine], name: str = "engine"):
+        self._factory = factory
+        self._engine: Engine | None = None
+        self.name = name
+
+    @property
+    def engine(self) -> Engine:
+        if self._engine is None:
+            self._engine = self._factory()
+            self.name, self.workers = self._engine.name, self._engine.workers
+        return self._engine
+
+    def prepare(self, cfgs: Sequence) -> None:
+        self.engine.prepare(cfgs)
+
+    def imap(self, items: Sequence, fn: Callable = run_point) -> Iterator[tuple[int, dict]]:
+        return self.engine.imap(items, fn)
+
+    def identities(self) -> list[dict]:
+        return self.engine.identities()
+
+    def describe(self) -> dict:
+        return self.engine.describe()
+
+    def close(self) -> None:
+        if self._engine is not None:
+            self._engine.close()
+
+
 _CURRENT: list[Engine] = []
 
 
@@ -209,6 +242,7 @@ def current_engine() -> Engine | None:
 __all__ = [
     "ENGINES",
     "Engine",
+    "LazyEngine",
     "LocalEngine",
     "current_engine",
     "default_workers",

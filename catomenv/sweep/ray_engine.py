@@ -55,6 +55,11 @@ class SweepWorker:
 
         return worker.identity()
 
+    def numba_threads(self) -> int:
+        import numba
+
+        return numba.get_num_threads()
+
     def prepare(self, cfgs: list) -> None:
         from catomenv.sweep import worker
 

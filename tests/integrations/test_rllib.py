@@ -53,6 +53,22 @@ def test_vector_creator_falls_back_to_sync_for_dem_fidelities():
     venv.close()
 
 
+def test_creators_limit_numba_threads_to_the_runner(monkeypatch):
+    import numba
+
+    before = numba.get_num_threads()
+    assert numba.config.NUMBA_NUM_THREADS > 1 or pytest.skip("one Numba thread only")
+    try:
+        cr.make_env({"env_id": PUMP, "env_kwargs": KW, "numba_threads": 1, "num_envs": 2})
+        assert numba.get_num_threads() == 1
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        monkeypatch.setenv("OMP_NUM_THREADS", "1")  # what Ray sets in a 1-CPU env runner
+        cr.CatomMultiAgentEnv({"scene": "pump", "env_kwargs": KW})
+        assert numba.get_num_threads() == 1
+    finally:
+        numba.set_num_threads(before)
+
+
 def test_single_env_creator_shifts_seeds_by_runner():
     ctx = EnvContext({"env_id": PUMP, "env_kwargs": KW, "num_envs_per_env_runner": 8},
                      worker_index=2)  # fmt: skip

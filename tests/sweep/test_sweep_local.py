@@ -327,3 +327,16 @@ def test_identity_names_the_code():
     assert me["catomenv"] == __import__("catomenv").__version__
     assert me["source"] == source_hash() and len(me["source"]) == 12
     assert me["pid"] == os.getpid()
+
+
+def test_reproduce_starts_its_engine_only_for_dem_sweeps(tmp_path, monkeypatch, capsys):
+    # fig18 is analytic: --engine ray must not even import Ray
+    monkeypatch.setitem(sys.modules, "ray", None)
+    monkeypatch.delitem(sys.modules, "catomenv.sweep.ray_engine", raising=False)
+    assert cli_main(["reproduce", "fig18", "--engine", "ray", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "fig18.csv").exists()
+    # a DEM figure does start it, and says what is missing
+    assert cli_main(["reproduce", "fig2", "--engine", "ray", "--out", str(tmp_path)]) == 2
+    assert "catomenv[ray]" in capsys.readouterr().err
+    assert cli_main(["reproduce", "fig2", "--address", "x:1", "--out", str(tmp_path)]) == 2
+    assert "--address needs --engine ray" in capsys.readouterr().err

@@ -59,6 +59,9 @@ def test_more_workers_than_cluster_cpus_is_refused(ray_local):
 
 def test_ray_and_local_sweeps_are_bit_identical(base, local_sweep, engine, tmp_path):
     assert engine.workers == 2  # one warm actor per CPU of the local Ray
+    engine.prepare([base])
+    ray = pytest.importorskip("ray")
+    assert ray.get([a.numba_threads.remote() for a in engine._actors]) == [1, 1]
     s = run_sweep(base, GRID, tmp_path, engine=engine, progress=False)
     assert (s["ok"], s["failed"]) == (6, 0)
     assert (tmp_path / "sweep.csv").read_bytes() == (local_sweep / "sweep.csv").read_bytes()
