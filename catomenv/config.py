@@ -53,6 +53,10 @@ other catomenv tools; all the other keys are documented below and in ``docs/repr
       deactivation: release          # a module past the end of its line: release (torque 0,
                                      # bonds broken, a free sphere) | remove (taken out of
                                      # the contacts, as Eq. (1) assumes)
+      tolerance: 0.01                # self-checking program: relative force tolerance of
+                                     # each point (0: the fixed program, no diagnostics)
+      max_refinements: 4             # ... slower re-measurements of a flagged point
+      refine_budget: 40.0            # ... a point's steps <= this x its first measurement
 
 The values shown are the defaults; every default and range lives in
 :mod:`catomenv.defaults`. See :mod:`catomenv.measure.quasistatic` for why the final
@@ -97,6 +101,31 @@ M5_MAX_STROKE_R = 0.005
 WINDOWS = ("single", "double")
 #: fidelity levels of a measurement (catomenv.fidelity.FIDELITIES)
 FIDELITIES = ("elastic", "rigid-frames", "analytic")
+
+
+def climbing_room_r(sc: SceneConfig) -> float | None:
+    """Longest stroke (units of r) the scene supports, or None where the program bounds it.
+
+    M-I, M-II and the pump: the active module (the pump's top one) climbs one module of
+    its line per 2r; it reaches the last one, ``scene.column_above`` modules up, at
+    ``2 column_above`` r (then it deactivates, and a pump pushes its device through a
+    released sphere or not at all: measured at mu = 0.2, exactly 0 N past 4 r with
+    column_above = 2). Square: None (its frames are as tall as the actuator; past the
+    last deactivation Eqs. (1)-(5) give 0, which the DEM reproduces). M-IV, M-V: their own
+    stroke limits (``Config``).
+    """
+    if sc.kind in ("primitive_m1", "primitive_m2", "pump"):
+        return 2.0 * sc.column_above
+    return None
+
+
+def climbing_room_reason(sc: SceneConfig) -> str:
+    """What ends the stroke of :func:`climbing_room_r` (for error messages)."""
+    if sc.kind == "pump":
+        return (f"the top module reaches the last of the scene.column_above = "
+                f"{sc.column_above} wall modules above it")  # fmt: skip
+    return (f"the active module reaches the last of the scene.column_above = "
+            f"{sc.column_above} modules of its column")  # fmt: skip
 
 
 def _window_name(value) -> str:
@@ -211,6 +240,9 @@ class ProgramConfig:
     max_relax_steps: int = PROGRAM["max_relax_steps"].default
     average_steps: int = PROGRAM["average_steps"].default
     deactivation: str = PROGRAM["deactivation"].default
+    tolerance: float = PROGRAM["tolerance"].default
+    max_refinements: int = PROGRAM["max_refinements"].default
+    refine_budget: float = PROGRAM["refine_budget"].default
 
     def __post_init__(self):
         _check_section(self, "program", PROGRAM)
@@ -240,6 +272,15 @@ class Config:
             check_real("program.dH_end_r", end, None, M4_H_START_R[1] - sc.h_start_r)
         elif sc.kind == "primitive_m5":
             check_real("program.dH_end_r", end, None, M5_MAX_STROKE_R)
+
+        room = climbing_room_r(sc)
+        if room is not None and end > room * (1.0 + 1e-12):
+            raise ConfigError(
+                f"program.dH_end_r = {end:g} is longer than the scene's climbing room: "
+                f"{climbing_room_reason(sc)} at dH = {room:g} r, and past it the force is "
+                f"that of a jammed or finished actuator, not of the mechanism; allowed "
+                f"program.dH_end_r <= {room:g} (raise scene.column_above)"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

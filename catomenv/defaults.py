@@ -168,6 +168,33 @@ PROGRAM = {
     "creep_chunk": _int(50, 1, 10**6),
     # a module past the end of its line: release (a free sphere) | remove (Eq. (1))
     "deactivation": _choice("release", DEACTIVATIONS),
+    # the self-checking program (catomenv.measure.adaptive): relative force tolerance of
+    # every point (0: the fixed program, no diagnostics); how many slower re-measurements
+    # a flagged point may get; and its step budget, a multiple of its first measurement.
+    # Chosen so that the shipped configs converge at the paper's mu (up to 0.5): measured
+    # in docs/reproduction.md ("Self-checking measurement")
+    "tolerance": _real(0.01, 0.0, 1.0),
+    "max_refinements": _int(4, 0, 20),
+    "refine_budget": _real(40.0, 1.0, 1e6),
+}
+#: refinement level k of a flagged point (catomenv.measure.adaptive.Refinement): move
+#: speed x speed_factor^k, final approach length and steps x creep_factor^k, equilibrium
+#: tolerances x tol_factor^k (a 4x slower move per level: the locks of the fast program
+#: of issue 15 went at 16-64x slower moves, matching Yade's 40 000-step moves)
+REFINEMENT = {
+    "speed_factor": _real(0.25, 0.0, 1.0, lo_open=True),
+    "creep_factor": _real(2.0, 1.0, 100.0),
+    "tol_factor": _real(0.3, 0.0, 1.0, lo_open=True),
+}
+#: thresholds of the per-point diagnostics (catomenv.measure.diagnose, .equilibrium):
+#: a frictional contact with |Fs|/(mu Fn) >= 1 - sliding_tol slides; contacts with
+#: Fn < fn_floor tau/r are not counted; relative singular-value threshold of the null space
+#: of the equilibrium matrix; |N^T w|/|w| below unique_rtol: the wall force is unique
+DIAGNOSTICS = {
+    "sliding_tol": _real(0.02, 0.0, 1.0),
+    "fn_floor": _real(1e-3, 0.0, 1.0),
+    "rank_rtol": _real(1e-9, 0.0, 1.0, lo_open=True),
+    "unique_rtol": _real(1e-6, 0.0, 1.0, lo_open=True),
 }
 #: PROGRAM keys that are measurement settings of one increment
 #: (:class:`catomenv.measure.quasistatic.Approach`), the rest describe the program's points

@@ -407,3 +407,62 @@ def pump_column_points(
     )
     params["Nz"] = Nz
     return run_yade_script("pump_column", params, timeout)
+
+
+def scene_params(scene) -> dict:
+    """The ``scene`` JSON of ``yade_scripts/scene_points.py`` for a catomenv
+    :class:`catomenv.scenes.scene.Scene` (bodies, materials, torques, measured wall; SI)."""
+    b = scene.bodies
+    torque = b.torque.copy()
+    torque[scene.active_ids] = scene.tau * scene.torque_axis
+    return {
+        "pos": b.pos.tolist(),
+        "radius": b.radius.tolist(),
+        "mass": b.mass.tolist(),
+        "young": b.young.tolist(),
+        "ks_ratio": b.ks_ratio.tolist(),
+        "friction": b.friction.tolist(),
+        "role": [int(x) for x in b.role],
+        "material": [int(x) for x in b.material],
+        "index": [int(x) for x in b.index],
+        "dynamic": [bool(x) for x in b.dynamic],
+        "blocked": [int(x) for x in b.blocked],
+        "torque": torque.tolist(),
+        "bond": scene.materials.bond.astype(int).tolist(),
+        "upper": [int(x) for x in scene.upper_ids],
+    }
+
+
+def scene_points(
+    scene,
+    dH_points,
+    *,
+    move_steps: int = 40000,
+    relax_tol: float = 1e-4,
+    avg_steps: int = 100,
+    dt_factor: float = 0.3,
+    damping: float = 0.3,
+    reconnect_every: int = 1,
+    dump_contacts: bool = False,
+    timeout: float = 7200.0,
+) -> dict:
+    """Lifting force of a catomenv ``scene`` in Yade at the elongations ``dH_points`` (m):
+    the same bodies, bonds, indexes and torques (``yade_scripts/scene_points.py``), the
+    Fig. 7 program with sin^2 moves of ``move_steps`` steps and relaxation to
+    ``unbalancedForce < relax_tol``. Returns the script's JSON (``points``: ``dH_m``,
+    ``lifting_N``, ``steps``, ``wall_s``, with ``contacts`` when ``dump_contacts``)."""
+    pts = [check_real(f"dH_points[{i}]", x, 0.0, 1.0, unit="m") for i, x in enumerate(dH_points)]
+    if not pts:
+        raise ConfigError("dH_points must not be empty")
+    params = {
+        "scene": scene_params(scene),
+        "dH_points": pts,
+        "move_steps": check_int("move_steps", move_steps, 1, 10**9),
+        "relax_tol": check_real("relax_tol", relax_tol, 0.0, 1.0, lo_open=True),
+        "avg_steps": check_int("avg_steps", avg_steps, 1, 10**8),
+        "dt_factor": check_real("dt_factor", dt_factor, 0.0, 2.0, lo_open=True),
+        "damping": check_real("damping", damping, 0.0, 1.0, hi_open=True),
+        "reconnect_every": check_int("reconnect_every", reconnect_every, 1, 10**6),
+        "dump_contacts": bool(dump_contacts),
+    }
+    return run_yade_script("scene_points", params, timeout=timeout)

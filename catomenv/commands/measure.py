@@ -1,11 +1,18 @@
-"""``catomenv measure CONFIG [--out DIR] [--fidelity F] [--tolerance TOL]``: run the
-quasi-static program of a scene config (at the config's fidelity, or the cheapest fidelity
-and setting meeting a force tolerance, :mod:`catomenv.fidelity.select`).
+"""``catomenv measure CONFIG [--out DIR] [--fidelity F] [--tolerance TOL] [--snapshots]``:
+run the quasi-static program of a scene config at the config's fidelity, every point
+measured to a relative force tolerance (``program.tolerance``, default 0.01; ``--tolerance``
+overrides it; 0 runs the fixed program without diagnostics) and refined where its
+diagnostics say so (:mod:`catomenv.measure.adaptive`). ``--select-fidelity TOL`` instead
+picks the cheapest fidelity and setting whose bench error meets TOL
+(:mod:`catomenv.fidelity.select`).
 
 Writes ``DIR/force.csv`` (``dH_m``, ``lifting_N``, ``yield_N``, for primitives ``h_m``,
-the analytic values alongside, convergence flags and steps per point) and
-``DIR/force.png`` (measured curves with the analytic curve overlaid), and prints a summary
-(wall time, steps, largest deviation from the analytic curve).
+the analytic values alongside, and for each point its status, estimate, settings and
+diagnostics: ``lifting_status``, ``lifting_estimate_rel``, ...) and ``DIR/force.png``
+(measured curves with the analytic curve overlaid, points that are not a converged force
+marked), and prints a summary (wall time, steps, largest deviation from the analytic
+curve, points per status). ``--snapshots`` writes each point's final state as VTK PolyData
+for ParaView and a PNG projection (:mod:`catomenv.measure.snapshot`).
 """
 
 from __future__ import annotations
@@ -40,11 +47,25 @@ def add_arguments(p):
         type=float,
         default=None,
         metavar="TOL",
+        help="relative force tolerance of every point (program.tolerance, default 0.01): "
+        "points whose diagnostics are not clean are re-measured with slower settings until "
+        "two agree within TOL; 0 runs the fixed program without diagnostics",
+    )
+    p.add_argument(
+        "--select-fidelity",
+        type=float,
+        default=None,
+        metavar="TOL",
         help="run the cheapest fidelity and setting whose relative L2 force error in "
         "docs/speed-vs-error.json is <= TOL (catomenv.fidelity.select)",
     )
     p.add_argument(
-        "--table", default=None, help="speed-vs-error JSON for --tolerance (default: docs/)"
+        "--table", default=None, help="speed-vs-error JSON for --select-fidelity (default: docs/)"
+    )
+    p.add_argument(
+        "--snapshots",
+        action="store_true",
+        help="write each point's final state: DIR/snapshots/*.vtp (ParaView) and *.png",
     )
 
 
@@ -82,26 +103,34 @@ def run(args) -> int:
         cfg = cfg.with_overrides(parse_overrides(args.set))
     if args.fidelity:
         cfg = cfg.with_overrides({"fidelity": args.fidelity})
-    chosen = None
     if args.tolerance is not None:
+        cfg = cfg.with_overrides({"program.tolerance": args.tolerance})
+    chosen = None
+    if args.select_fidelity is not None:
         from ..fidelity.select import config_for_tolerance
 
-        cfg, fidelity, chosen = config_for_tolerance(cfg, args.tolerance, args.table)
+        cfg, fidelity, chosen = config_for_tolerance(cfg, args.select_fidelity, args.table)
         cfg = cfg.with_overrides({"fidelity": fidelity})
         print(
-            f"tolerance {args.tolerance:g}: {fidelity}/{chosen['setting']} "
+            f"select-fidelity {args.select_fidelity:g}: {fidelity}/{chosen['setting']} "
             f"(bench error {chosen['error']:.3g}, {chosen.get('time_s', chosen['wall_s']):.3g} s "
             f"on the bench curve; overrides {chosen.get('overrides') or {}})"
         )
     out = Path(args.out or Path("out") / cfg.name)
     out.mkdir(parents=True, exist_ok=True)
-    cols, info = measure_curve(cfg, progress=not args.no_progress)
+    snaps = None
+    if args.snapshots:
+        from ..measure.snapshot import SnapshotWriter
+
+        snaps = SnapshotWriter(out / "snapshots")
+    cols, info = measure_curve(cfg, progress=not args.no_progress, snapshots=snaps)
     write_csv(out / "force.csv", cols)
     plot_curve(out / "force.png", cols, f"{cfg.name}: E = {cfg.module.E / 1e6:g} MPa, "
                f"mu = {cfg.module.mu:g}", cfg.scene.r, cfg.scene.kind)  # fmt: skip
     info.update(deviation_summary(cols))
+    info["tolerance"] = float(cfg.program.tolerance)
     if chosen is not None:
-        info["tolerance"] = float(args.tolerance)
+        info["select_fidelity"] = float(args.select_fidelity)
         info["setting"] = f"{chosen['level']}/{chosen['setting']}"
         info["bench_error"] = float(chosen["error"])
     info["ms_per_point"] = 1e3 * info["wall_s"] / max(info["points"], 1)
@@ -109,4 +138,6 @@ def run(args) -> int:
     for k, v in info.items():
         print(f"{k:24s} {v:.6g}" if isinstance(v, float) else f"{k:24s} {v}")
     print(f"wrote {out / 'force.csv'} and {out / 'force.png'}")
+    if snaps is not None:
+        print(f"wrote {len(snaps.written)} snapshots to {snaps.directory}")
     return 0

@@ -219,15 +219,16 @@ class RigidFramesBackend(ElasticBackend):
         )
 
 
-def run_program(cfg, progress: bool = False, scene=None):
+def run_program(cfg, progress: bool = False, scene=None, on_point=None):
     """The config's loading program (Sec. 4.1, Fig. 7) at rigid-frames fidelity.
 
     :func:`catomenv.measure.quasistatic.run_program` (same points, increments and yield
     rule) on the rigid-frames scene (``scene``, default :func:`scene_from_config`), whose
     ``meta["skip_kinematic_pairs"]`` makes the driver drop the kinematic-kinematic pairs.
-    Returns a ForceCurve (forces in N, positions in m).
+    Returns a ForceCurve (forces in N, positions in m). ``on_point(drv, point, kind, k)``
+    is called after each point (e.g. :class:`catomenv.measure.snapshot.SnapshotWriter`).
     """
     from ..measure.quasistatic import run_program as _run
 
     scene = scene if scene is not None else scene_from_config(cfg)
-    return _run(cfg, progress=progress, scene=scene)
+    return _run(cfg, progress=progress, scene=scene, on_point=on_point)

@@ -121,13 +121,15 @@ def config_for_tolerance(cfg, tolerance: float, table: str | Path | list | None 
 FRICTIONLESS_ONLY = LINKAGE_KINDS
 
 
-def run_at_fidelity(cfg, fidelity: str = "elastic", progress: bool = False, scene=None):
+def run_at_fidelity(cfg, fidelity: str = "elastic", progress: bool = False, scene=None,
+                    on_point=None):  # fmt: skip
     """The config's loading program (Sec. 4.1, Fig. 7) at ``fidelity``; a ForceCurve (SI).
 
     ``elastic``: :func:`catomenv.measure.quasistatic.run_program`; ``rigid-frames``:
     :func:`catomenv.fidelity.rigid_frames.run_program` (``scene``, if given, must be a
     rigid-frames scene); ``analytic``: the rigid formulas (Eqs. (1)-(7), (16)) at the
-    program's points, 0 DEM steps.
+    program's points, 0 DEM steps. ``on_point(drv, point, kind, k)`` is called after each
+    DEM point (refused at ``analytic``, which has no state).
     """
     from ..validation import check_choice
 
@@ -135,11 +137,15 @@ def run_at_fidelity(cfg, fidelity: str = "elastic", progress: bool = False, scen
     if fidelity == "elastic":
         from ..measure.quasistatic import run_program
 
-        return run_program(cfg, progress=progress, scene=scene)
+        return run_program(cfg, progress=progress, scene=scene, on_point=on_point)
     if fidelity == "rigid-frames":
         from .rigid_frames import run_program
 
-        return run_program(cfg, progress=progress, scene=scene)
+        return run_program(cfg, progress=progress, scene=scene, on_point=on_point)
+    if on_point is not None:
+        from ..measure.snapshot import require_dem
+
+        require_dem(fidelity)
     import numpy as np
 
     from ..measure.quasistatic import ForceCurve, Point, analytic_columns

@@ -61,10 +61,37 @@ def long_table(runs: list[tuple[str, Config, dict]]) -> dict[str, np.ndarray]:
             cols.setdefault(k, []).extend(v)
     keys = set(cols)
     total = max(len(v) for v in cols.values())
+    text = {k for k, v in cols.items() if any(isinstance(x, str) for x in v)}
     for k in keys:
         if len(cols[k]) != total:
-            cols[k] += [np.nan] * (total - len(cols[k]))
-    return {k: np.array(v, dtype=object if k == "run" else float) for k, v in cols.items()}
+            cols[k] += ([""] if k in text else [np.nan]) * (total - len(cols[k]))
+    return {k: np.array(v, dtype=object if k in text else float) for k, v in cols.items()}
+
+
+def add_status_column(rows: list[dict], runs: list[tuple[str, object, dict]]) -> None:
+    """Give every row of a per-run table a ``status`` cell: the points per status of the
+    run whose label is the row's ``run`` (:func:`status_summary` of that run)."""
+    by_label = {label: status_summary([(label, cfg, c)]).split(": ", 1)[-1]
+                for label, cfg, c in runs}  # fmt: skip
+    for row in rows:
+        row["status"] = by_label.get(row.get("run"), "")
+
+
+def status_summary(runs: list[tuple[str, object, dict]]) -> str:
+    """Points per status of every run (catomenv.measure.adaptive), e.g.
+    ``E200: lifting 38 converged, 3 refined; yield ...`` for a figure table."""
+    from ..measure import status_counts
+
+    parts = []
+    for label, _, c in runs:
+        counts = status_counts(c)
+        if counts:
+            txt = ", ".join(f"{v} {k.split('_', 1)[1]}" for k, v in counts.items()
+                            if k.startswith("lifting_"))  # fmt: skip
+            ytxt = ", ".join(f"{v} {k.split('_', 1)[1]}" for k, v in counts.items()
+                             if k.startswith("yield_"))  # fmt: skip
+            parts.append(f"{label}: lifting {txt}" + (f"; yield {ytxt}" if ytxt else ""))
+    return " // ".join(parts)
 
 
 def rel_dev(a, b) -> np.ndarray:

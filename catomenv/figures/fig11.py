@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..measure import write_csv
-from ._dem import base_config, long_table, plt, run_many
+from ..measure import mark_statuses, write_csv
+from ._dem import add_status_column, base_config, long_table, plt, run_many, status_summary
 
 TITLE = "Fig. 11: force per active module, single-window Nz x 1, E = 100 MPa, mu = 0.2"
 
@@ -34,6 +34,8 @@ def run(out_dir, quick: bool = False) -> list[dict]:
                      "mean_analytic_per_module_nN_first_cycle":
                          float(np.nanmean(c["analytic_lifting_N"][first] / n) * 1e9),
                      "wall_s": info["wall_s"]})  # fmt: skip
+    for (_lab, _cfg, c), (_, info) in zip(runs, res):
+        mark_statuses(ax, c, r, scale=1e9 / info["n_active"])  # not a converged force
     ax.set_xlabel("dH / r")
     ax.set_ylabel("force per active module (nN)")
     ax.set_title(TITLE, fontsize=9)
@@ -42,4 +44,8 @@ def run(out_dir, quick: bool = False) -> list[dict]:
     fig.tight_layout()
     fig.savefig(out_dir / "fig11.png", dpi=120)
     p.close(fig)
+    if rows and "claim" in rows[0]:
+        rows.append({"claim": "point status", "measured": status_summary(runs)})
+    else:
+        add_status_column(rows, runs)
     return rows

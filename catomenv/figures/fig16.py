@@ -8,8 +8,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..measure import write_csv
-from ._dem import base_config, long_table, near_multiples, plt, rel_dev, run_many
+from ..measure import mark_statuses, write_csv
+from ._dem import (
+    add_status_column,
+    base_config,
+    long_table,
+    near_multiples,
+    plt,
+    rel_dev,
+    run_many,
+    status_summary,
+)
 
 TITLE = "Fig. 16: 8x2 single vs 12x2 double window, E = 100 MPa, mu = 0.1 (lifting and yield)"
 
@@ -31,6 +40,8 @@ def run(out_dir, quick: bool = False) -> list[dict]:
         ax.plot(c["dH_yield_m"] / r, c["yield_N"] * 1e6, "m" + st, label=f"yield {lab}")
         ax.plot(c["dH_m"] / r, c["analytic_lifting_N"] * 1e6, "k" + st, lw=0.6,
                 label=f"analytic lifting {lab}")  # fmt: skip
+    for _lab, _cfg, c in runs:
+        mark_statuses(ax, c, r)  # points that are not a converged quasi-static force
     ax.set_xlabel("dH / r")
     ax.set_ylabel("force (uN)")
     ax.set_title(TITLE, fontsize=9)
@@ -56,4 +67,8 @@ def run(out_dir, quick: bool = False) -> list[dict]:
                 "wall_s": info["wall_s"],
             }
         )
+    if rows and "claim" in rows[0]:
+        rows.append({"claim": "point status", "measured": status_summary(runs)})
+    else:
+        add_status_column(rows, runs)
     return rows

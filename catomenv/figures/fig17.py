@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 
 from .. import analytic as an
-from ..measure import write_csv
+from ..measure import mark_statuses, write_csv
 from ..measure.efficiency import curve_efficiency
-from ._dem import base_config, long_table, plt, rel_dev, run_many
+from ._dem import add_status_column, base_config, long_table, plt, rel_dev, run_many, status_summary
 
 TITLE = "Fig. 17: pump actuator Nz = 10, mu = 0.04, DEM for three E vs analytic sawtooth"
 
@@ -58,6 +58,8 @@ def run(out_dir, quick: bool = False) -> list[dict]:
             lw=1, label="analytic Nz = 10")  # fmt: skip
     for (lab, _, c), st in zip(runs[:-1], ("b.--", "g.--", "r.--")):
         ax.plot(c["dH_m"] / r, c["lifting_N"] * 1e6, st, ms=3, label=f"DEM {lab}")
+    for _lab, _cfg, c in runs:
+        mark_statuses(ax, c, r)  # points that are not a converged quasi-static force
     ax.set_xlabel("dH / r")
     ax.set_ylabel("lifting force (uN)")
     ax.set_title(TITLE, fontsize=9)
@@ -90,4 +92,8 @@ def run(out_dir, quick: bool = False) -> list[dict]:
                 "wall_s": info["wall_s"],
             }
         )
+    if rows and "claim" in rows[0]:
+        rows.append({"claim": "point status", "measured": status_summary(runs)})
+    else:
+        add_status_column(rows, runs)
     return rows

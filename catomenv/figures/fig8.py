@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from .. import analytic as an
-from ..measure import write_csv
-from ._dem import base_config, long_table, near_multiples, plt, rel_dev, run_many
+from ..measure import mark_statuses, write_csv
+from ._dem import base_config, long_table, near_multiples, plt, rel_dev, run_many, status_summary
 
 TITLE = "Fig. 8: 8x2 single-window square actuator, DEM vs analytic, mu = 0.2, E = 200/50 MPa"
 
@@ -49,6 +49,8 @@ def run(out_dir, quick: bool = False) -> list[dict]:
         if np.isfinite(c["yield_N"]).any():
             ax.plot(c["dH_yield_m"] / r, c["yield_N"] * 1e6, "m" + st, label=f"DEM yield {lab}")
     ax.set_ylim(0, 2.5 * np.nanmax(c0["analytic_frictionless_N"]) * 1e6)
+    for _lab, _cfg, c in runs:
+        mark_statuses(ax, c, r)  # points that are not a converged quasi-static force
     ax.set_xlabel("dH / r")
     ax.set_ylabel("force (uN)")
     ax.set_title("Fig. 8: 8x2 single-window square actuator")
@@ -103,4 +105,6 @@ def run(out_dir, quick: bool = False) -> list[dict]:
     rows.append({"claim": "wall time of the runs (s)",
                  "measured": ", ".join(f"{k}: {v['wall_s']:.0f} s / {v['points']} pts"
                                        for k, v in info.items())})  # fmt: skip
+    rows.append({"claim" if rows and "claim" in rows[0] else "run": "point status",
+                 "measured" if rows and "claim" in rows[0] else "status": status_summary(runs)})
     return rows

@@ -4,8 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..measure import write_csv
-from ._dem import base_config, long_table, near_multiples, plt, rel_dev, run_many
+from ..measure import mark_statuses, write_csv
+from ._dem import (
+    add_status_column,
+    base_config,
+    long_table,
+    near_multiples,
+    plt,
+    rel_dev,
+    run_many,
+    status_summary,
+)
 
 TITLE = "Fig. 9: 8x2 single-window, E = 100 MPa, mu = 0.2 / 0.4, lifting and yield vs analytic"
 
@@ -29,6 +38,8 @@ def run(out_dir, quick: bool = False) -> list[dict]:
         ax.plot(c["dH_yield_m"] / r, ay * 1e6, "m-", lw=0.7)
     ax.plot(c["dH_m"] / r, c["analytic_frictionless_N"] * 1e6, "k-", lw=1, label="mu = 0")
     ax.set_ylim(0, 3 * np.nanmax(c["analytic_frictionless_N"]) * 1e6)
+    for _lab, _cfg, c in runs:
+        mark_statuses(ax, c, r)  # points that are not a converged quasi-static force
     ax.set_xlabel("dH / r")
     ax.set_ylabel("force (uN)")
     ax.set_title(TITLE, fontsize=9)
@@ -44,4 +55,8 @@ def run(out_dir, quick: bool = False) -> list[dict]:
         rows.append({"run": lab,
                      "lifting_dev_near_2r_pct": 100 * float(np.nanmean(dv[near])),
                      "lifting_dev_elsewhere_pct": 100 * float(np.nanmean(dv[~near]))})  # fmt: skip
+    if rows and "claim" in rows[0]:
+        rows.append({"claim": "point status", "measured": status_summary(runs)})
+    else:
+        add_status_column(rows, runs)
     return rows

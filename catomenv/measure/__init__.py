@@ -1,6 +1,10 @@
 """Measurement programs on the DEM: quasi-static forces (Sec. 4.1), efficiency, stresses.
 
 * :mod:`.quasistatic` -- the lifting and lifting-plus-yield programs of Fig. 7;
+* :mod:`.adaptive` -- every point measured to a tolerance, with a status
+  (:func:`catomenv.measure.adaptive.measure_point`), from the diagnostics of
+  :mod:`.diagnose` (friction mobilisation, balance) and :mod:`.equilibrium` (uniqueness);
+* :mod:`.snapshot` -- a point's final state as VTK PolyData and a PNG;
 * :mod:`.efficiency` -- eta = W_out / W_in of Eqs. (8)-(9) from a measured curve;
 * :mod:`.stress` -- per-module sigma_zz maps (Figs. 13, 15, 20).
 """
@@ -14,7 +18,9 @@ from pathlib import Path
 import numpy as np
 
 
-def measure_curve(cfg, progress: bool = False) -> tuple[dict[str, np.ndarray], dict]:
+def measure_curve(
+    cfg, progress: bool = False, snapshots=None
+) -> tuple[dict[str, np.ndarray], dict]:
     """Run the config's loading program at ``cfg.fidelity``; return (columns, info).
 
     Columns (SI): ``dH_m``, ``lifting_N``, ``yield_N`` and ``dH_yield_m`` (NaN for the
@@ -22,8 +28,19 @@ def measure_curve(cfg, progress: bool = False) -> tuple[dict[str, np.ndarray], d
     ``analytic_yield_N``, ``analytic_frictionless_N``; Eqs. (1)-(7), (16)), for the M-I
     primitive ``h_m``, plus convergence flags and DEM steps per point, and ``yield_wedged``
     (1 where the compressed structure did not yield but stored the wall's work
-    elastically: wedged by friction, the rigid model's ``inf``). ``info`` holds the
-    scene counts, dt (s), total steps and wall time (s).
+    elastically: wedged by friction, the rigid model's ``inf``), and the evidence of
+    every point of the self-checking program (:mod:`catomenv.measure.adaptive`;
+    :func:`catomenv.measure.quasistatic.point_columns`): ``lifting_status`` (converged |
+    refined | indeterminate | wedged | jammed | budget), ``lifting_measured_N`` (the
+    program's force; ``lifting_N`` is NaN where indeterminate), ``lifting_estimate_rel``,
+    the settings used (``lifting_level``, ``lifting_speed_m_per_s``, ``lifting_creep_s0``,
+    ``lifting_creep_steps``) and the diagnostics (``lifting_unbalanced_rel``,
+    ``lifting_mobilisation_min``, ``lifting_n_unmobilised``, ``lifting_n_reversed``,
+    ``lifting_friction_deficit_rel``, ``lifting_wall_contacts``, ``lifting_unique``,
+    ``lifting_range_lo_N``, ``lifting_range_hi_N``), the same with ``yield_``.
+    ``info`` holds the scene counts, dt (s), total steps, wall time (s) and the number of
+    points per status. ``snapshots``: a callback ``(drv, point, kind, k)`` run after each
+    DEM point (:class:`catomenv.measure.snapshot.SnapshotWriter`).
     """
     from ..fidelity.select import run_at_fidelity
     from ..scenes import build_scene
@@ -37,7 +54,7 @@ def measure_curve(cfg, progress: bool = False) -> tuple[dict[str, np.ndarray], d
     else:
         scene = build_scene(cfg)
     t0 = time.perf_counter()
-    curve = run_at_fidelity(cfg, fidelity, progress=progress, scene=scene)
+    curve = run_at_fidelity(cfg, fidelity, progress=progress, scene=scene, on_point=snapshots)
     wall = time.perf_counter() - t0
     a = curve.arrays()
     n = a["dH_m"].size
@@ -63,6 +80,19 @@ def measure_curve(cfg, progress: bool = False) -> tuple[dict[str, np.ndarray], d
         cols["yield_converged"] = a["yield_converged"].astype(int)
         cols["yield_steps"] = a["yield_steps"]
         cols["yield_wedged"] = a["yield_wedged"].astype(int)
+    # the evidence of every point (catomenv.measure.adaptive): status, estimate, settings,
+    # diagnostics; yield columns are NaN / "" for the lifting-only program
+    for prefix in ("lifting", "yield"):
+        for k, v in a.items():
+            if k.startswith(prefix + "_") and k not in cols and k != f"{prefix}_N":
+                cols[k] = v
+    if "yield_status" not in cols and "lifting_status" in cols:
+        for k in [k for k in cols if k.startswith("lifting_") and k not in LIFTING_ONLY]:
+            name = "yield_" + k[len("lifting_"):]
+            if name not in cols:
+                v = cols[k]
+                cols[name] = (np.full(n, "", dtype=object) if v.dtype == object
+                              else np.full(n, np.nan))  # fmt: skip
     info = {
         **scene.summary(),
         "fidelity": fidelity,
@@ -70,8 +100,25 @@ def measure_curve(cfg, progress: bool = False) -> tuple[dict[str, np.ndarray], d
         "steps": curve.steps,
         "wall_s": wall,
         "points": n + (n if has_y else 0),
+        **status_counts(cols),
     }
     return cols, info
+
+
+#: lifting columns with no yield counterpart to pad (measure_curve)
+LIFTING_ONLY = ("lifting_converged", "lifting_steps")
+
+
+def status_counts(cols: dict) -> dict[str, int]:
+    """{"lifting_<status>": count, "yield_<status>": count} over the measured points."""
+    out = {}
+    for prefix in ("lifting", "yield"):
+        st = cols.get(f"{prefix}_status")
+        if st is None:
+            continue
+        for s in np.unique([x for x in st if x]):
+            out[f"{prefix}_{s}"] = int(np.sum(st == s))
+    return out
 
 
 def write_csv(path: str | Path, cols: dict[str, np.ndarray]) -> None:
@@ -90,11 +137,19 @@ def write_csv(path: str | Path, cols: dict[str, np.ndarray]) -> None:
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:
-    """Read a CSV written by :func:`write_csv` into float arrays."""
+    """Read a CSV written by :func:`write_csv`: float arrays, and object arrays of strings
+    for the columns that are not numbers (``*_status``, ``run``)."""
     with open(path) as fh:
         rows = list(csv.reader(fh))
     keys, data = rows[0], rows[1:]
-    return {k: np.array([float(r[i]) for r in data]) for i, k in enumerate(keys)}
+    out = {}
+    for i, k in enumerate(keys):
+        col = [r[i] for r in data]
+        try:
+            out[k] = np.array([float(x) for x in col])
+        except ValueError:
+            out[k] = np.array(col, dtype=object)
+    return out
 
 
 #: the rigid reference of each scene kind, as named in plots
@@ -106,6 +161,33 @@ REFERENCE_LABEL = {
     "primitive_m4": "rigid linkage",
     "primitive_m5": "rigid linkage",
 }
+
+
+#: how plots mark the points that are not a converged quasi-static force
+STATUS_MARKERS = {
+    "indeterminate": ("x", "tab:red", "indeterminate (range of equilibria)"),
+    "budget": ("o", "tab:orange", "not converged (budget)"),
+    "jammed": ("s", "tab:gray", "jammed (no wall contact)"),
+    "wedged": ("^", "tab:purple", "wedged"),
+}
+
+
+def mark_statuses(ax, cols: dict, r: float, scale: float = 1e6) -> None:
+    """Overlay markers on the points whose status is not converged/refined, at the
+    program's value (``*_measured_N``), in units of ``1/scale`` N (uN by default)."""
+    for prefix, xkey in (("lifting", "dH_m"), ("yield", "dH_yield_m")):
+        st = cols.get(f"{prefix}_status")
+        if st is None:
+            continue
+        y = cols.get(f"{prefix}_measured_N", cols.get(f"{prefix}_N"))
+        seen = set(ax.get_legend_handles_labels()[1])
+        for status, (m, color, label) in STATUS_MARKERS.items():
+            sel = np.asarray(st == status, dtype=bool)
+            if sel.any():
+                text = f"{prefix}: {label}"
+                ax.plot(cols[xkey][sel] / r, y[sel] * scale, m, color=color, mfc="none", ms=8,
+                        label=None if text in seen else text)  # fmt: skip
+                seen.add(text)
 
 
 def plot_curve(path: str | Path, cols: dict, title: str, r: float, kind: str = "") -> None:
@@ -127,6 +209,7 @@ def plot_curve(path: str | Path, cols: dict, title: str, r: float, kind: str = "
     ax.plot(x, cols["lifting_N"] * 1e6, "b.--", ms=4, label="DEM lifting")
     if np.isfinite(cols["yield_N"]).any():
         ax.plot(cols["dH_yield_m"] / r, cols["yield_N"] * 1e6, "m.--", ms=4, label="DEM yield")
+    mark_statuses(ax, cols, r)
     top = np.nanmax(np.where(np.isfinite(cols["analytic_frictionless_N"]),
                              cols["analytic_frictionless_N"], np.nan)) * 1e6  # fmt: skip
     if np.isfinite(top) and top > 0:
@@ -141,4 +224,13 @@ def plot_curve(path: str | Path, cols: dict, title: str, r: float, kind: str = "
     plt.close(fig)
 
 
-__all__ = ["measure_curve", "write_csv", "read_csv", "plot_curve", "REFERENCE_LABEL"]
+__all__ = [
+    "measure_curve",
+    "write_csv",
+    "read_csv",
+    "plot_curve",
+    "mark_statuses",
+    "status_counts",
+    "REFERENCE_LABEL",
+    "STATUS_MARKERS",
+]

@@ -50,10 +50,17 @@ def curve_efficiency(cfg, cols: dict) -> dict:
         exact = an.efficiency_pump(sc.r, cfg.actuation.tau, sc.Nz, cfg.module.mu)
     else:
         raise ConfigError(f"efficiency is defined for square and pump scenes, not {sc.kind!r}")
-    return {
-        "eta_dem": cycle_efficiency(
-            cols["dH_m"], cols["lifting_N"], n, cfg.actuation.tau, dphi, sc.r
-        ),  # fmt: skip
+    st = cols.get("lifting_status")
+    # an indeterminate point has no unique force (lifting_N NaN): the cycle integral uses
+    # the program's value there (lifting_measured_N), and n_indeterminate says how many
+    f = cols["lifting_measured_N"] if st is not None else cols["lifting_N"]
+    out = {
+        "eta_dem": cycle_efficiency(cols["dH_m"], f, n, cfg.actuation.tau, dphi, sc.r),
         "eta_analytic_sampled": analytic_sampled_efficiency(cfg, cols["dH_m"]),
         "eta_analytic": float(exact),
     }
+    if st is not None:
+        cyc = np.asarray(cols["dH_m"]) <= 2.0 * sc.r * (1 + 1e-9)
+        for s in ("refined", "indeterminate", "budget", "jammed"):
+            out[f"n_{s}"] = int(np.sum((st == s) & cyc))
+    return out

@@ -108,6 +108,26 @@ class Point:
     wedged: bool = False
     #: elastic energy gained over the wall's work in this increment (-), NaN for lifting
     stored_fraction: float = math.nan
+    #: self-checking program (:func:`catomenv.measure.adaptive.measure_point`): one of
+    #: :data:`catomenv.measure.adaptive.STATUSES`; "converged" for the fixed program
+    status: str = "converged"
+    #: error estimate (-): the friction deficit of a point measured once, the relative
+    #: difference of the last two settings of a refined one; NaN without diagnostics
+    estimate: float = math.nan
+    #: refinement level of the setting that gave the force (0: the program's own)
+    level: int = 0
+    #: the program's force at that setting, N (= force unless indeterminate)
+    measured: float = math.nan
+    #: numerical settings of that level (catomenv.measure.adaptive.settings)
+    settings: dict = field(default_factory=dict)
+    #: catomenv.measure.diagnose.PointDiagnostics, or None without diagnostics
+    diagnostics: object = None
+    #: (level, force N, steps, friction deficit, range width) of every setting measured
+    history: list = field(default_factory=list)
+
+    def __post_init__(self):
+        if math.isnan(self.measured):
+            self.measured = self.force
 
 
 @dataclass
@@ -126,13 +146,50 @@ class ForceCurve:
             "lifting_converged": np.array([p.converged for p in self.lifting]),
             "lifting_steps": np.array([p.steps for p in self.lifting]),
         }
+        out.update(point_columns("lifting", self.lifting))
         if self.yielding:
             out["dH_yield_m"] = np.array([p.dH for p in self.yielding])
             out["yield_N"] = np.array([p.force for p in self.yielding])
             out["yield_converged"] = np.array([p.converged for p in self.yielding])
             out["yield_steps"] = np.array([p.steps for p in self.yielding])
             out["yield_wedged"] = np.array([p.wedged for p in self.yielding])
+            out.update(point_columns("yield", self.yielding))
         return out
+
+
+def point_columns(prefix: str, points: list[Point]) -> dict[str, np.ndarray]:
+    """Status, estimate, settings and diagnostics of each point as CSV columns (SI; the
+    header names the unit: ``_N``, ``_m_per_s``, ``_s0`` (units of tau/(ks r)), ``_steps``,
+    ``_rel`` (relative, -), counts without a suffix). Points without diagnostics (the
+    fixed program) get NaN / -1 there."""
+    def diag(p, key, default):
+        d = p.diagnostics
+        return getattr(d, key) if d is not None else default
+
+    def sett(p, key):
+        return p.settings.get(key, math.nan) if p.settings else math.nan
+
+    cols = {
+        "status": np.array([p.status for p in points], dtype=object),
+        "measured_N": np.array([p.measured for p in points], dtype=float),
+        "estimate_rel": np.array([p.estimate for p in points], dtype=float),
+        "level": np.array([p.level for p in points], dtype=int),
+        "speed_m_per_s": np.array([sett(p, "speed_m_per_s") for p in points], dtype=float),
+        "creep_s0": np.array([sett(p, "creep_s0") for p in points], dtype=float),
+        "creep_steps": np.array([sett(p, "creep_steps") for p in points], dtype=float),
+        "unbalanced_rel": np.array([p.unbalanced for p in points], dtype=float),
+        "mobilisation_min": np.array([diag(p, "mobilisation_min", math.nan) for p in points]),
+        "n_unmobilised": np.array([diag(p, "n_unmobilised", -1) for p in points]),
+        "n_reversed": np.array([diag(p, "n_reversed", -1) for p in points]),
+        "friction_deficit_rel": np.array([diag(p, "friction_deficit", math.nan)
+                                          for p in points]),  # fmt: skip
+        "wall_contacts": np.array([diag(p, "wall_contacts", -1) for p in points]),
+        "unique": np.array([int(diag(p, "unique", True)) if p.diagnostics is not None else -1
+                            for p in points]),  # fmt: skip
+        "range_lo_N": np.array([diag(p, "range_lo_N", math.nan) for p in points]),
+        "range_hi_N": np.array([diag(p, "range_hi_N", math.nan) for p in points]),
+    }
+    return {f"{prefix}_{k}": v for k, v in cols.items()}
 
 
 class QuasiStaticDriver:
@@ -199,6 +256,7 @@ class QuasiStaticDriver:
         self.released = np.zeros(scene.n_active, dtype=bool)
         self.align_margin = math.radians(0.25)
         self._wall_checked = False
+        self.reference_pose = (b.pos.copy(), b.quat.copy())
 
     def reset_controls(self) -> None:
         """Torques back to ``tau * torque_axis`` on the modules that have not deactivated."""
@@ -286,6 +344,13 @@ class QuasiStaticDriver:
         if self.approach.deactivation == "remove":
             out[self.scene.active_ids[self.released]] = True
         return out
+
+    def mark_reference(self) -> None:
+        """Save positions (m) and orientations as the reference of the contact slips of the
+        diagnostics (:func:`catomenv.physics.mobilisation.contact_slip`); :meth:`increment`
+        marks the start of its final approach."""
+        b = self.sim.bodies
+        self.reference_pose = (b.pos.copy(), b.quat.copy())
 
     # ------------------------------------------------------------------ primitives
     @property
@@ -452,6 +517,7 @@ class QuasiStaticDriver:
             f0, u0 = self.wall_force(), self.sim.elastic_energy()
         self.move(dz - s * creep if abs(dz) > creep else 0.0)
         self.relax(10.0 * a.unbalanced_tol, 10.0 * a.force_rtol)
+        self.mark_reference()
         self.creep_move(s * creep, self.creep_steps)
         _, ok, ub = self.relax(a.unbalanced_tol, a.force_rtol)
         f = self.average()
@@ -525,7 +591,11 @@ def driver_from_config(
 
 
 def run_program(
-    cfg, progress: bool = False, scene: Scene | None = None, approach: Approach | None = None
+    cfg,
+    progress: bool = False,
+    scene: Scene | None = None,
+    approach: Approach | None = None,
+    on_point=None,
 ) -> ForceCurve:
     """Run the config's loading program (Sec. 4.1, Fig. 7) and return the force curve.
 
@@ -534,9 +604,19 @@ def run_program(
     lifting point (yield force at ``dH - back_r r``). The first point is measured after a
     creep upwards, so friction is mobilised even at dH = 0. ``approach`` (optional)
     replaces the numerical settings made from ``cfg.program``.
+
+    With ``program.tolerance > 0`` (the default, 0.01) every point is measured by
+    :func:`catomenv.measure.adaptive.measure_point`: diagnosed, refined where needed and
+    given a status; 0 runs the fixed program (status "converged", no diagnostics).
+    ``on_point(drv, point, kind, k)`` (optional) is called after each point, kind
+    ``"lifting"`` or ``"yield"`` (e.g. :class:`catomenv.measure.snapshot.SnapshotWriter`).
     """
+    from .adaptive import measure_point, refinement_from_program
+
     p = cfg.program
     drv = driver_from_config(cfg, scene, approach)
+    refine = refinement_from_program(p)
+    step = (lambda dz: measure_point(drv, dz, refine)) if refine else drv.increment
     r = cfg.scene.r
     targets = np.linspace(p.dH_start_r * r, p.dH_end_r * r, p.n_points)
     curve = ForceCurve(dt=drv.sim.dt)
@@ -552,14 +632,18 @@ def run_program(
         dz = target - drv.dH
         if dz < drv.creep:
             dz = drv.creep  # always approach from below (friction mobilised upwards)
-        curve.lifting.append(drv.increment(dz))
+        curve.lifting.append(step(dz))
+        if on_point is not None:
+            on_point(drv, curve.lifting[-1], "lifting", len(curve.lifting) - 1)
         if p.kind == "lifting_yield":
             if drv.dH - back < back and cfg.scene.kind != "primitive_m1":
                 # compressing the initial, touching lattice is not a yield state (the
                 # frames would be pushed into each other): no yield point at dH ~ 0
                 curve.yielding.append(Point(drv.dH - back, math.nan, 0, True, 0.0))
             else:
-                curve.yielding.append(drv.increment(-back))
+                curve.yielding.append(step(-back))
+                if on_point is not None:
+                    on_point(drv, curve.yielding[-1], "yield", len(curve.yielding) - 1)
     curve.steps = drv.steps
     return curve
 

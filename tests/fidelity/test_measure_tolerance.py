@@ -1,4 +1,4 @@
-"""``catomenv measure --tolerance`` / ``--fidelity`` and the config's ``fidelity`` key."""
+"""``catomenv measure --select-fidelity`` / ``--fidelity`` and the config's ``fidelity`` key."""
 
 import json
 
@@ -34,22 +34,22 @@ def _cfg(tmp_path):
     return p, t
 
 
-def test_measure_tolerance_picks_the_cheapest_setting(tmp_path):
+def test_measure_select_fidelity_picks_the_cheapest_setting(tmp_path):
     cfg, table = _cfg(tmp_path)
     out = tmp_path / "o"
     args = ["measure", str(cfg), "--out", str(out), "--no-progress", "--table", str(table)]
-    assert main(args + ["--tolerance", "0.02"]) == 0
+    assert main(args + ["--select-fidelity", "0.02"]) == 0
     s = json.loads((out / "summary.json").read_text())
     assert s["fidelity"] == "rigid-frames" and s["setting"] == "rigid-frames/soft10"
     assert s["n_kinematic"] == s["n_bodies"] - 1  # only the active module is dynamic
-    assert main(args + ["--tolerance", "0.1"]) == 0
+    assert main(args + ["--select-fidelity", "0.1"]) == 0
     s = json.loads((out / "summary.json").read_text())
     assert s["fidelity"] == "analytic" and s["steps"] == 0
     # no setting is that accurate except the reference itself (error 0)
-    assert main(args + ["--tolerance", "0.0"]) == 0
+    assert main(args + ["--select-fidelity", "0.0"]) == 0
     assert json.loads((out / "summary.json").read_text())["setting"] == "elastic/ref"
     table.write_text(json.dumps({"rows": TABLE["rows"][1:]}))
-    assert main(args + ["--tolerance", "0.001"]) == 2  # ConfigError -> exit code 2
+    assert main(args + ["--select-fidelity", "0.001"]) == 2  # ConfigError -> exit code 2
 
 
 def test_config_fidelity_key_and_rigid_frames_measurement(tmp_path):

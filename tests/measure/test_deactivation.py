@@ -25,9 +25,12 @@ LATE = (3.8, 4.2, 4.4)
 
 
 def _cfg(mode):
+    # the fixed program (tolerance 0): the converged one re-measures the scattered points
+    # (docs/reproduction.md: most of the scatter was friction the fast program left)
     return load_config(configs_dir() / "square_8x2_single.yaml").with_overrides(
         {"module.E": 200e6, "program.deactivation": mode, "program.kind": "lifting",
-         "program.dH_start_r": 0.0, "program.dH_end_r": 4.4, "program.n_points": 23}
+         "program.dH_start_r": 0.0, "program.dH_end_r": 4.4, "program.n_points": 23,
+         "program.tolerance": 0.0}
     )  # fmt: skip
 
 

@@ -64,6 +64,9 @@ BAD_FIELDS = {
     ("program", "average_steps"): [0],
     ("program", "creep_profile"): ["cubic", 1],
     ("program", "deactivation"): ["delete", 0],
+    ("program", "tolerance"): [-0.01, 1.5, math.nan],
+    ("program", "max_refinements"): [-1, 21, 1.5],
+    ("program", "refine_budget"): [0.5, 1e7],
 }
 SECTIONS = {
     "scene": SceneConfig,
@@ -122,11 +125,14 @@ def test_pump_start_height_is_checked_on_its_own_range_and_never_replaced():
     valid one (e.g. h = -r) is used as given (the analytic columns use it too)."""
     from catomenv.scenes import build_scene
 
-    cfg = config_from_dict({"scene": {"kind": "pump", "Nz": 2, "h_start_r": -1.0}})
+    prog = {"dH_end_r": 2.0}  # within the climbing room (2 column_above r)
+    cfg = config_from_dict({"scene": {"kind": "pump", "Nz": 2, "h_start_r": -1.0},
+                            "program": prog})  # fmt: skip
     assert build_scene(cfg).meta["h_start"] == pytest.approx(-cfg.scene.r, rel=1e-12)
     for bad in (-1.01, 1.0):
         with pytest.raises(ConfigError, match=r"scene\.h_start_r.*allowed \[-1\.0, 1\.0\)"):
-            config_from_dict({"scene": {"kind": "pump", "Nz": 2, "h_start_r": bad}})
+            config_from_dict({"scene": {"kind": "pump", "Nz": 2, "h_start_r": bad},
+                              "program": prog})  # fmt: skip
 
 
 # --------------------------------------------------------------------------- env kwargs
