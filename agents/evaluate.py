@@ -60,8 +60,8 @@ def run_episode(env, policy, seed: int) -> dict:
     unit = b.tau / b.r
     obs, info = env.reset(seed=seed)
     H_start = info["elongation"]
-    task = env.unwrapped.opts["task"]
-    payload = env.unwrapped.opts["payload"]
+    task = env.unwrapped.opts.task
+    payload = env.unwrapped.opts.payload
     forces, elong, ret, w_in, w_out = [], [], 0.0, 0.0, 0.0
     H_prev = H_start
     while True:

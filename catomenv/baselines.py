@@ -4,7 +4,7 @@ So one evaluation loop (``agents/evaluate.py``) runs all of them and trained SB3
 All work on the flat Box observation / action of the Gymnasium envs (single or batched:
 an obs of shape ``(n_obs,)`` gives an action ``(2 n,)``, an obs ``(k, n_obs)`` gives
 ``(k, 2 n)``); the number of active modules is read from the obs length
-(``n_obs = 7 n + 6``, see :mod:`catomenv.envs.core`).
+(``n_obs = 7 n + 6``, the columns of :mod:`catomenv.envs.spec`).
 
 * :class:`FixedSchedule`: the paper's schedule (Sec. 3.2-3.3): every active module at
   +tau in its rolling direction, highest-index reconnection (the all-ones action).
@@ -40,19 +40,23 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .envs import spec
 from .errors import ConfigError
 from .validation import check_keys, check_real
 
-N_MOD = 7
-N_GLOB = 6
-STATUS_NAMES = {"engaged": 3, "stuck": 4, "released": 5, "deactivated": 6}
+N_MOD = spec.N_MODULE_FEATURES
+N_GLOB = spec.N_GLOBAL_FEATURES
+STATUS_NAMES = {k: spec.MODULE_FEATURES.index(k) for k in ("engaged", "stuck", "released",
+                                                           "deactivated")}  # fmt: skip
 RECONNECT_U = {"index": 1.0, "hold": 0.0, "release": -1.0}
 
 
 def _n_active(n_obs: int) -> int:
     n, rem = divmod(n_obs - N_GLOB, N_MOD)
     if rem or n < 1:
-        raise ConfigError(f"observation length {n_obs} is not 7 n + 6 for any n >= 1")
+        raise ConfigError(
+            f"observation length {n_obs} is not {N_MOD} n + {N_GLOB} for any n >= 1"
+        )
     return n
 
 
@@ -179,7 +183,7 @@ class RuleSchedule(Policy):
     def act(self, obs):
         n = _n_active(obs.shape[-1])
         m = obs[: N_MOD * n].reshape(n, N_MOD)
-        cyc = float(obs[N_MOD * n + 1])
+        cyc = float(obs[N_MOD * n + spec.CYCLE_PHASE])
         u_tau = np.zeros(n, dtype=np.float32)
         u_rec = np.zeros(n, dtype=np.float32)  # default when no rule matches: 0 torque, hold
         done = np.zeros(n, dtype=bool)
@@ -189,10 +193,10 @@ class RuleSchedule(Policy):
                 ok &= np.any(m[:, cond["status"]] > 0.5, axis=1)
             if cond["phase"] is not None:
                 lo, hi = cond["phase"]
-                ok &= (m[:, 0] >= lo) & (m[:, 0] < hi)
+                ok &= (m[:, spec.PHASE] >= lo) & (m[:, spec.PHASE] < hi)
             if cond["attachment"] is not None:
                 lo, hi = cond["attachment"]
-                ok &= (m[:, 1] >= lo) & (m[:, 1] <= hi)
+                ok &= (m[:, spec.ATTACHMENT] >= lo) & (m[:, spec.ATTACHMENT] <= hi)
             if cond["cycle_phase"] is not None:
                 lo, hi = cond["cycle_phase"]
                 ok &= lo <= cyc < hi

@@ -9,44 +9,26 @@ appended to each env's docstring.
 
 from __future__ import annotations
 
-import math
+import importlib
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..defaults import (
-    ENV,
-    ENV_MAX_STEPS_FACTOR,
-    ENV_PAYLOAD_PER_MODULE,
-    ENV_STEPS_PER_CYCLE,
-    Param,
-)
 from ..errors import ConfigError
 from ..fidelity import make_backend
-from ..fidelity.base import (
-    RECONNECT_HOLD,
-    RECONNECT_INDEX_RULE,
-    RECONNECT_RELEASE,
-    STATUS_DEACTIVATED,
-    STATUS_ENGAGED,
-    STATUS_RELEASED,
-    STATUS_STUCK,
+from ..validation import check_choice, check_keys, check_real
+from .spec import (
+    GLOBAL_FEATURE_DOC,
+    MODULE_FEATURE_DOC,
+    N_GLOBAL_FEATURES,
+    N_MODULE_FEATURES,
+    RECONNECT_TO_U,
+    EnvOptions,
+    feature_table,
+    n_obs,
+    observation_structure,
 )
-from ..validation import check_choice, check_real
-
-N_MODULE_FEATURES = 7
-N_GLOBAL_FEATURES = 6
-MODULE_FEATURES = (
-    "phase",
-    "attachment",
-    "contact_force",
-    "engaged",
-    "stuck",
-    "released",
-    "deactivated",
-)
-GLOBAL_FEATURES = ("elongation", "cycle_phase", "wall_force", "time", "payload", "stall")
 
 COMMON_DOC = """
     ## Action Space
@@ -70,32 +52,15 @@ COMMON_DOC = """
 
     ## Observation Space
 
-    ``Box(-1, 1, (7 * n_active + 6,), float32)``: ``n_active`` rows of 7 module features
-    followed by 6 globals. The size is fixed per scene; a deactivated module's row is all
-    zeros except ``deactivated = 1`` (padding).
+    ``Box(-1, 1, (NMOD * n_active + NGLOB,), float32)``: ``n_active`` rows of NMOD module
+    features followed by NGLOB globals. The size is fixed per scene; a deactivated module's
+    row is all zeros except ``deactivated = 1`` (padding). ``env.unwrapped.
+    observation_structure`` maps every feature name to its indices in the flat
+    observation (:mod:`catomenv.envs.spec`).
 
-    | feature        | meaning (per module)                                            |
-    |----------------|-----------------------------------------------------------------|
-    | phase          | rolling angle alpha of Eq. (17) / phase_scale (square: pi/3,     |
-    |                | pump: arcsin(1/sqrt 3)); square: 0 when released; stuck: the     |
-    |                | reattachment angle                                              |
-    | attachment     | reattachments made / attachment_scale (square: last row's a_max, |
-    |                | pump: n_cycles + 1), clipped to [0, 1]                           |
-    | contact_force  | force on the pushed frame (M-I) or on the next module / wall     |
-    |                | (M-III) / force_scale (8 tau/r; pump 2 Nz tau/r), clipped        |
-    | engaged        | 1 if attached and pushing                                        |
-    | stuck          | 1 if holding past its reattachment point (blocked, no force)     |
-    | released       | 1 if it has no weak connection                                   |
-    | deactivated    | 1 if it reached the end of its path (final)                      |
+    MODTABLE
 
-    | global         | meaning                                                         |
-    |----------------|-----------------------------------------------------------------|
-    | elongation     | Delta H / stroke, in [0, 1]                                     |
-    | cycle_phase    | (Delta H mod 2r) / 2r                                           |
-    | wall_force     | F / (n_active force_scale), clipped to [-1, 1]                  |
-    | time           | step / max_steps                                                |
-    | payload        | P / (n_active force_scale) for ``lift``, 0 for ``push``         |
-    | stall          | consecutive stalled (lift) or disengaged (push) steps / K        |
+    GLOBTABLE
 
     ## Time
 
@@ -108,7 +73,8 @@ COMMON_DOC = """
     ## Starting State
 
     Elongation 0 (or, with ``random_start``, a multiple of ``dH`` within the first cycle
-    drawn from the env's ``np_random``); every module attached as the paper's index rule
+    drawn from the env's ``np_random``; or ``reset(options={"elongation": x})``, x in m in
+    [0, stroke); no other reset options); every module attached as the paper's index rule
     has it there, zero forces in the first observation. The analytic fidelity has no other
     randomness: same seed and actions, same numbers.
 
@@ -156,36 +122,23 @@ COMMON_DOC = """
     * ``render_mode``: None, "rgb_array" (uint8 (H, W, 3) frames) or "human".
     * ``action_format``: "box" (default, SB3-ready) or "dict".
 """
-
-ENV_KWARGS = (
-    "fidelity",
-    "task",
-    "payload",
-    "dH",
-    "w_energy",
-    "time_mode",
-    "control_interval",
-    "wall_velocity",
-    "max_steps",
-    "stall_limit",
-    "random_start",
-    "action_format",
-    "fast",
+COMMON_DOC = (
+    COMMON_DOC.replace("NMOD", str(N_MODULE_FEATURES))
+    .replace("NGLOB", str(N_GLOBAL_FEATURES))
+    .replace("MODTABLE", feature_table(MODULE_FEATURE_DOC, "feature (per module)"))
+    .replace("GLOBTABLE", feature_table(GLOBAL_FEATURE_DOC, "global"))
 )
 
-_REC_TO_U = np.array([1.0, 0.0, -1.0])  # RECONNECT_INDEX_RULE, HOLD, RELEASE -> u_rec
+#: the batched env step of a fidelity, if it has one (module, class): many copies per call
+BATCHED_STEP = {"analytic": ("catomenv.envs.batched", "AnalyticEnvBatch")}
 
 
-def decode_actions(action: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
-    """Flat action (2n,) -> torque (n,) N m and reconnection modes (n,) int8 (see COMMON_DOC)."""
-    a = np.asarray(action, dtype=np.float64).reshape(-1, 2)
-    torque = np.clip(a[:, 0], -1.0, 1.0) * tau
-    mode = np.where(
-        a[:, 1] < -1.0 / 3.0,
-        RECONNECT_RELEASE,
-        np.where(a[:, 1] < 1.0 / 3.0, RECONNECT_HOLD, RECONNECT_INDEX_RULE),
-    )
-    return torque, mode.astype(np.int8)
+def batched_step_class(fidelity: str):
+    """The batched env-step class of ``fidelity`` (:data:`BATCHED_STEP`) or None."""
+    if fidelity not in BATCHED_STEP:
+        return None
+    mod, cls = BATCHED_STEP[fidelity]
+    return getattr(importlib.import_module(mod), cls)
 
 
 def dict_to_flat(action: dict, n: int) -> np.ndarray:
@@ -202,56 +155,12 @@ def dict_to_flat(action: dict, n: int) -> np.ndarray:
         raise ConfigError("action['reconnect'] entries must be 0 (index), 1 (hold), 2 (release)")
     out = np.empty(2 * n, dtype=np.float32)
     out[0::2] = tq
-    out[1::2] = _REC_TO_U[rc.astype(np.int64)]
+    out[1::2] = np.asarray(RECONNECT_TO_U)[rc.astype(np.int64)]
     return out
 
 
-def parse_env_kwargs(scene: str, kwargs: dict) -> tuple[dict, dict]:
-    """Split kwargs into (env options, scene kwargs); validate env options by name.
-
-    Defaults and ranges: :data:`catomenv.defaults.ENV`.
-    """
-    kw = dict(kwargs)
-    env = {k: kw.pop(k) for k in list(kw) if k in ENV_KWARGS}
-    o = {}
-    o["fidelity"] = env.get("fidelity", "analytic")
-    if not isinstance(o["fidelity"], str):
-        raise ConfigError(f"fidelity must be a string, got {o['fidelity']!r}")
-    for k in ("task", "time_mode", "control_interval", "wall_velocity", "w_energy",
-              "stall_limit", "random_start", "action_format"):  # fmt: skip
-        o[k] = ENV[k].get(env, k)
-    o["fast"] = Param(True, kind="bool").get(env, "fast")
-    o["_dH"] = env.get("dH")
-    o["_payload"] = env.get("payload")
-    o["_max_steps"] = env.get("max_steps")
-    if o["time_mode"] == "dynamic" and o["fidelity"] == "analytic":
-        raise ConfigError(
-            "time_mode='dynamic' needs a DEM fidelity (e.g. 'elastic'); "
-            "fidelity='analytic' has only time_mode='quasi_static'"
-        )
-    return o, kw
-
-
-def finish_options(o: dict, backend) -> dict:
-    """Options that depend on the scene's size: dH, payload, max_steps (catomenv.defaults)."""
-    r, tau, n = backend.r, backend.tau, backend.n_active
-    dH = o["_dH"]
-    o["dH"] = backend.cycle / ENV_STEPS_PER_CYCLE if dH is None else check_real(
-        "dH", dH, 0.0, r, lo_open=True, unit="m")  # fmt: skip
-    p = o["_payload"]
-    o["payload"] = (ENV_PAYLOAD_PER_MODULE * n * tau / r if p is None
-                    else ENV["payload"].check("payload", p))  # fmt: skip
-    steps = math.ceil(backend.stroke / o["dH"] - 1e-9)
-    ms = o["_max_steps"]
-    o["max_steps"] = (ENV_MAX_STEPS_FACTOR * steps + o["stall_limit"] if ms is None
-                      else ENV["max_steps"].check("max_steps", ms))  # fmt: skip
-    o["steps_per_cycle"] = max(1, int(round(backend.cycle / o["dH"])))
-    return o
-
-
 def observation_space(n_active: int) -> spaces.Box:
-    n = N_MODULE_FEATURES * n_active + N_GLOBAL_FEATURES
-    return spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+    return spaces.Box(-1.0, 1.0, shape=(n_obs(n_active),), dtype=np.float32)
 
 
 def action_space(n_active: int, fmt: str = "box") -> spaces.Space:
@@ -265,89 +174,135 @@ def action_space(n_active: int, fmt: str = "box") -> spaces.Space:
     return spaces.Box(-1.0, 1.0, shape=(2 * n_active,), dtype=np.float32)
 
 
-def build_obs(backend, F: float, t: int, stall: int, o: dict) -> np.ndarray:
-    """Observation from the generic backend interface (same table as the fused kernels)."""
-    ms = backend.module_state()
-    st = ms["status"]
-    n = backend.n_active
-    rows = np.zeros((n, N_MODULE_FEATURES))
-    rows[:, 0] = np.clip(ms["phase"] / backend.phase_scale, -1.0, 1.0)
-    rows[:, 1] = np.clip(ms["attachment"] / backend.attachment_scale, 0.0, 1.0)
-    rows[:, 2] = np.clip(ms["contact_force"] / backend.force_scale, -1.0, 1.0)
-    rows[:, 3] = st == STATUS_ENGAGED
-    rows[:, 4] = st == STATUS_STUCK
-    rows[:, 5] = st == STATUS_RELEASED
-    dead = st == STATUS_DEACTIVATED
-    rows[dead] = 0.0
-    rows[dead, 6] = 1.0
-    H = backend.elongation
-    g = np.array(
-        [
-            min(max(H / backend.stroke, 0.0), 1.0),
-            (H - math.floor(H / backend.cycle) * backend.cycle) / backend.cycle,
-            min(max(F / (n * backend.force_scale), -1.0), 1.0),
-            min(t / o["max_steps"], 1.0),
-            min(max(o["payload"] / (n * backend.force_scale), -1.0), 1.0)
-            if o["task"] == "lift"
-            else 0.0,
-            min(stall / o["stall_limit"], 1.0),
-        ]
-    )
-    return np.concatenate([rows.reshape(-1), g]).astype(np.float32)
+def start_elongation(opts: EnvOptions, stroke: float, rng, options: dict | None) -> float:
+    """Elongation (m) of a new episode: ``options["elongation"]`` if given (in [0, stroke)),
+    else 0 or, with ``random_start``, a multiple of dH within the first cycle from ``rng``."""
+    if options:
+        check_keys("reset options", options, RESET_OPTIONS)
+        if "elongation" in options:
+            return check_real("options['elongation']", options["elongation"], 0.0, stroke,
+                              hi_open=True, unit="m")  # fmt: skip
+    if not opts.random_start:
+        return 0.0
+    H0 = int(rng.integers(0, opts.steps_per_cycle)) * opts.dH
+    return min(H0, 0.999 * stroke)
+
+
+#: keys of ``reset(options=...)``: ``elongation`` (m), the start of the episode
+RESET_OPTIONS = ("elongation",)
+
+
+class InterfaceStep:
+    """The env step through the :class:`~catomenv.fidelity.base.ActuatorBackend` interface
+    (every fidelity; the DEM fidelities' env path): the backend advances one step, then the
+    Numba env step (:func:`catomenv.envs.step.finish_copies`) computes reward, termination
+    and observation from its outcome and module state. Same attributes and methods as a
+    batched step with one copy (``obs``, ``res``, ``cnt``, ``H``, ``reset``, ``step``)."""
+
+    def __init__(self, backend, opts: EnvOptions):
+        from .step import env_params, new_counters, new_result
+
+        self.backend, self.opts = backend, opts
+        self.ep = env_params(opts, backend)
+        n = backend.n_active
+        self.cnt, self.res = new_counters(1), new_result(1)
+        self.obs = np.zeros((1, n_obs(n)), dtype=np.float32)
+        self.H = np.zeros(1)
+        self._one = np.ones(1, dtype=np.bool_)
+        self._out = np.zeros((4, 1))  # F (N), W (J), dH (m), moved
+        self._moved = np.zeros(1, dtype=np.bool_)
+        self._ctl = (np.zeros((1, n)), np.zeros((1, n), dtype=np.int8))
+        self._ms = (np.zeros((1, n)), np.zeros((1, n), dtype=np.int64), np.zeros((1, n)),
+                    np.zeros((1, n), dtype=np.int8))  # fmt: skip
+
+    def _observe_state(self) -> None:
+        ms = self.backend.module_state()
+        for dst, key in zip(self._ms, ("phase", "attachment", "contact_force", "status")):
+            dst[0] = ms[key]
+        self.H[0] = self.backend.elongation
+
+    def reset(self, mask, elongations, seed: int | None = None) -> None:
+        from .step import observe_copies
+
+        self.backend.reset(seed=seed, elongation=float(elongations[0]))
+        self._observe_state()
+        observe_copies(self._one, self.H, *self._ms, self.ep, self.cnt, self.obs)
+
+    def step(self, actions: np.ndarray) -> None:
+        from .step import decode_batch, finish_copies
+
+        b, o = self.backend, self.opts
+        torque, mode = self._ctl
+        decode_batch(actions, self.ep.tau, torque, mode)
+        b.set_controls(torque[0], mode[0])
+        w0, H0 = b.torque_work(), b.elongation
+        if o.time_mode == "dynamic":
+            F, moved = b.dynamic_steps(o.control_interval, o.wall_velocity), True
+        elif o.task == "lift":
+            F, moved = b.lift_step(o.dH, o.payload)
+        else:
+            F, moved = b.quasi_static_step(o.dH), True
+        W = b.torque_work() - w0
+        dH = max(b.elongation - H0, 0.0) if o.time_mode == "dynamic" else o.dH
+        self._out[:, 0] = F, W, dH, 0.0
+        self._moved[0] = moved
+        self._observe_state()
+        finish_copies(self._one, self._out[0], self._out[1], self._out[2], self._moved, self.H,
+                      *self._ms, self.ep, self.cnt, self.res, self.obs)  # fmt: skip
 
 
 class CatomEnv(gym.Env):
-    """Base class: one actuator scene behind an ActuatorBackend (see COMMON_DOC)."""
+    """Base class: one actuator scene behind an ActuatorBackend (see COMMON_DOC).
+
+    The env step is :class:`catomenv.envs.batched.AnalyticEnvBatch` (one copy) for the
+    analytic fidelity and :class:`InterfaceStep` for the others; both end in the same Numba
+    env step (:mod:`catomenv.envs.step`). ``_via_interface=True`` (private, for tests)
+    forces :class:`InterfaceStep`.
+    """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 30}
     scene = ""
 
-    def __init__(self, render_mode: str | None = None, **kwargs):
+    def __init__(self, render_mode: str | None = None, *, _via_interface: bool = False,
+                 **kwargs):  # fmt: skip
         if render_mode is not None:
             check_choice("render_mode", render_mode, self.metadata["render_modes"])
         self.render_mode = render_mode
-        o, scene_kw = parse_env_kwargs(self.scene, kwargs)
-        self.backend = make_backend(self.scene, o["fidelity"], **scene_kw)
-        self.opts = o = finish_options(o, self.backend)
-        b = self.backend
+        opts, scene_kw = EnvOptions.from_kwargs(kwargs)
+        self.backend = b = make_backend(self.scene, opts.fidelity, **scene_kw)
+        self.opts = opts = opts.resolve(b)
         self.n_active = b.n_active
         self.observation_space = observation_space(b.n_active)
-        self.action_space = action_space(b.n_active, o["action_format"])
-        self._fast = o["fast"] and hasattr(b, "env_step") and getattr(b, "n_envs", 1) == 1
-        if self._fast:
-            b.configure_task(
-                o["task"], o["dH"], o["payload"], o["w_energy"], o["max_steps"], o["stall_limit"]
-            )
-            self._act = np.zeros((1, 2 * b.n_active))
-        self._unit = b.n_active * b.tau / b.r
-        self._t = 0
-        self._stall = 0
+        self.action_space = action_space(b.n_active, opts.action_format)
+        batched = None if _via_interface else batched_step_class(opts.fidelity)
+        self._step = batched(b, opts) if batched is not None else InterfaceStep(b, opts)
+        self._act = np.zeros((1, 2 * b.n_active))
+        self._one = np.ones(1, dtype=np.bool_)
+        self._H0 = np.zeros(1)
         self._F = 0.0
-        self._done = True
         self._renderer = None
+
+    @property
+    def observation_structure(self) -> dict[str, np.ndarray]:
+        """Named indices of the flat observation (see :func:`.spec.observation_structure`)."""
+        return observation_structure(self.n_active)
 
     # -- gym API ---------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode (see COMMON_DOC, Starting State); ``options={"elongation": m}``
+        starts it at that elongation (m, in [0, stroke)); other keys are refused."""
         super().reset(seed=seed)
-        b, o = self.backend, self.opts
-        H0 = 0.0
-        if o["random_start"]:
-            H0 = int(self.np_random.integers(0, o["steps_per_cycle"])) * o["dH"]
-            H0 = min(H0, 0.999 * b.stroke)
-        if self._fast:
-            b.reset_copy(0, H0)
-            obs = b.obs[0].copy()
+        self._H0[0] = start_elongation(self.opts, self.backend.stroke, self.np_random, options)
+        s = self._step
+        if isinstance(s, InterfaceStep):
+            s.reset(self._one, self._H0, seed=seed)
         else:
-            b.reset(seed=seed, elongation=H0)
-            obs = build_obs(b, 0.0, 0, 0, o)
-        self._t = 0
-        self._stall = 0
+            s.reset(self._one, self._H0)
         self._F = 0.0
-        self._done = False
-        return obs, {"elongation": float(b.elongation)}
+        return s.obs[0].copy(), {"elongation": float(s.H[0])}
 
     def _flat_action(self, action) -> np.ndarray:
-        if self.opts["action_format"] == "dict":
+        if self.opts.action_format == "dict":
             return dict_to_flat(action, self.n_active)
         a = np.asarray(action)
         if a.shape != (2 * self.n_active,):
@@ -358,66 +313,24 @@ class CatomEnv(gym.Env):
         a = self._flat_action(action)
         if not np.isfinite(a).all():
             raise ConfigError("action contains NaN or inf; allowed: finite values in [-1, 1]")
-        if self._fast:
-            b = self.backend
-            self._act[0] = a
-            b.env_step(self._act)
-            obs = b.obs[0].copy()
-            rf, re = float(b.rforce[0]), float(b.renergy[0])
-            F, W, mv = float(b.force[0]), float(b.work[0]), bool(b.moved[0])
-            term, trunc = bool(b.term[0]), bool(b.trunc[0])
-            H = float(b.H[0])
-        else:
-            obs, rf, re, F, W, mv, term, trunc, H = self._generic_step(a)
-        self._F = F
-        self._done = term or trunc
+        s = self._step
+        self._act[0] = a
+        s.step(self._act)
+        res = s.res
+        rf, re = float(res.rforce[0]), float(res.renergy[0])
+        F = self._F = float(res.force[0])
         info = {
             "reward_force": rf,
             "reward_energy": re,
             "force": F,
             "force_per_module": F / self.n_active,
-            "torque_work": W,
-            "elongation": H,
-            "moved": mv,
+            "torque_work": float(res.work[0]),
+            "elongation": float(s.H[0]),
+            "moved": bool(res.moved[0]),
         }
         if self.render_mode == "human":
             self.render()
-        return obs, rf + re, term, trunc, info
-
-    def _generic_step(self, a):
-        """One step through the generic ActuatorBackend interface (any fidelity)."""
-        b, o = self.backend, self.opts
-        torque, mode = decode_actions(a, b.tau)
-        b.set_controls(torque, mode)
-        w0 = b.torque_work()
-        H0 = b.elongation
-        if o["time_mode"] == "dynamic":
-            F = b.dynamic_steps(o["control_interval"], o["wall_velocity"])
-            mv = True
-        elif o["task"] == "lift":
-            F, mv = b.lift_step(o["dH"], o["payload"])
-        else:
-            F, mv = b.quasi_static_step(o["dH"]), True
-        W = b.torque_work() - w0
-        dH = max(b.elongation - H0, 0.0) if o["time_mode"] == "dynamic" else o["dH"]
-        st = b.module_state()["status"]
-        self._t += 1
-        if o["task"] == "lift":
-            self._stall = 0 if mv else self._stall + 1
-            rf = o["payload"] / self._unit if mv else 0.0
-        else:
-            self._stall = 0 if np.any(st == STATUS_ENGAGED) else self._stall + 1
-            rf = F / self._unit
-        re = -o["w_energy"] * W / (self._unit * max(dH, 1e-300)) if W != 0.0 else 0.0
-        H = b.elongation
-        term = bool(
-            np.all(st == STATUS_DEACTIVATED)
-            or H >= b.stroke * (1.0 - 1e-12)
-            or self._stall >= o["stall_limit"]
-        )
-        trunc = (not term) and self._t >= o["max_steps"]
-        obs = build_obs(b, F, self._t, self._stall, o)
-        return obs, float(rf), float(re), float(F), float(W), bool(mv), term, trunc, float(H)
+        return s.obs[0].copy(), rf + re, bool(res.term[0]), bool(res.trunc[0]), info
 
     def render(self):
         if self.render_mode is None:

@@ -8,22 +8,24 @@ kwargs as the Gymnasium envs (``action_format`` must stay "box").
   next reset). A deactivated module's agent stays and its action is a no-op.
 * Action of each agent: ``Box(-1, 1, (2,), float32)`` = (u_tau, u_rec) of its module,
   decoded as in the Gymnasium env.
-* Local observation: ``Box(-1, 1, (14,), float32)`` = the agent's 7 module features, the
-  6 globals, and its position in the module order ``i / max(n - 1, 1)`` (so that a
-  parameter-shared policy can tell modules apart).
+* Local observation: ``Box(-1, 1, (14,), float32)`` = the agent's module features, the
+  globals (:mod:`catomenv.envs.spec`: 7 and 6), and its position in the module order
+  ``i / max(n - 1, 1)`` (so that a parameter-shared policy can tell modules apart).
 * Reward: the env's reward, shared by every agent; ``infos[agent]`` carries the env's info.
 """
 
 from __future__ import annotations
 
 import functools
+import warnings
 
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from ..errors import ConfigError
-from .core import N_GLOBAL_FEATURES, N_MODULE_FEATURES, CatomEnv
+from .core import RESET_OPTIONS, CatomEnv
+from .spec import N_GLOBAL_FEATURES, N_MODULE_FEATURES
 
 N_LOCAL = N_MODULE_FEATURES + N_GLOBAL_FEATURES + 1
 
@@ -84,6 +86,15 @@ class CatomParallelEnv(ParallelEnv):
         return out
 
     def reset(self, seed: int | None = None, options: dict | None = None):
+        """Start an episode; ``options`` as the Gymnasium env's (``{"elongation": m}``).
+        Other keys are ignored with a warning (PettingZoo's API test passes arbitrary ones;
+        the Gymnasium env refuses them)."""
+        if options:
+            extra = sorted(set(options) - set(RESET_OPTIONS))
+            if extra:
+                warnings.warn(f"reset options {extra} ignored; known: {list(RESET_OPTIONS)}",
+                              stacklevel=2)  # fmt: skip
+                options = {k: v for k, v in options.items() if k in RESET_OPTIONS}
         obs, info = self.env.reset(seed=seed, options=options)
         self._last_obs = obs
         self.agents = list(self.possible_agents)

@@ -20,7 +20,7 @@ class SquareActuatorEnv(CatomEnv):
     alignment point, so modules deactivate row by row (Eqs. (4)-(5)). Each engaged module
     pushes with ``f_I(h_i)`` of Eq. (16) scaled by its own torque; with the all-ones action
     the wall force is exactly Eq. (1) (``catomenv.analytic.square_force``). See
-    :mod:`catomenv.fidelity.analytic_backend` for the hold/release model.
+    :mod:`catomenv.fidelity.m1_rolling` for the hold/release model.
 """
         + COMMON_DOC
         + """

@@ -1,7 +1,8 @@
 """Natively vectorised envs: ``gym.make_vec(id, n, vectorization_mode="vector_entry_point")``.
 
 All copies live in one :class:`~catomenv.fidelity.analytic_backend.AnalyticBackend` with
-``n_envs = num_envs`` and are stepped by one ``@njit`` call per step (from
+``n_envs = num_envs`` and are stepped by one ``@njit`` call per step
+(:class:`catomenv.envs.batched.AnalyticEnvBatch`) (from
 ``PARALLEL_MIN_ENVS`` copies on, chunks of copies on Numba's threads; the numbers do not
 depend on it). Each step returns a fresh observation array (no copy). Semantics equal
 ``num_envs`` single envs made with the same kwargs, sub-env ``i`` seeded with
@@ -18,9 +19,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..errors import ConfigError
-from ..fidelity.analytic_backend import actions_finite
 from ..validation import check_int
-from .core import action_space, finish_options, observation_space, parse_env_kwargs
+from .core import action_space, batched_step_class, observation_space, start_elongation
+from .spec import EnvOptions
 
 
 class CatomVectorEnv(VectorEnv):
@@ -36,26 +37,26 @@ class CatomVectorEnv(VectorEnv):
         render_mode: str | None = None,
         **kwargs,
     ):
-        from ..fidelity.analytic_backend import AnalyticBackend
+        from ..fidelity import make_backend
 
         if render_mode is not None:
             raise ConfigError("render_mode is not supported by the native vector env; use None")
         self.num_envs = check_int("num_envs", num_envs, 1, 1 << 22)
-        o, scene_kw = parse_env_kwargs(scene, kwargs)
         if max_episode_steps is not None:
-            o["_max_steps"] = max_episode_steps
-        if o["fidelity"] != "analytic":
+            kwargs = {**kwargs, "max_steps": max_episode_steps}
+        o, scene_kw = EnvOptions.from_kwargs(kwargs)
+        batched = batched_step_class(o.fidelity)
+        if batched is None:
             raise ConfigError(
                 f"the native vector env supports fidelity='analytic' only, got "
-                f"{o['fidelity']!r}; use vectorization_mode='sync'"
+                f"{o.fidelity!r}; use vectorization_mode='sync'"
             )
-        if o["action_format"] != "box":
+        if o.action_format != "box":
             raise ConfigError("the native vector env supports action_format='box' only")
-        self.backend = b = AnalyticBackend(scene, n_envs=self.num_envs, **scene_kw)
-        self.opts = o = finish_options(o, b)
-        b.configure_task(
-            o["task"], o["dH"], o["payload"], o["w_energy"], o["max_steps"], o["stall_limit"]
-        )
+        b = make_backend(scene, o.fidelity, n_envs=self.num_envs, **scene_kw)
+        self.opts = o = o.resolve(b)
+        self.backend = b
+        self._batch = batched(b, o)
         self.scene = scene
         self.n_active = b.n_active
         self.single_observation_space = observation_space(b.n_active)
@@ -67,59 +68,61 @@ class CatomVectorEnv(VectorEnv):
         self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
         self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
 
-    def _reset_mask(self, mask: np.ndarray) -> None:
+    def _reset_mask(self, mask: np.ndarray, options: dict | None = None) -> None:
         """Reset the sub-envs in ``mask`` (one kernel call; start drawn per sub-env rng)."""
-        o, b = self.opts, self.backend
         H0 = np.zeros(self.num_envs)
-        if o["random_start"]:
-            for e in np.flatnonzero(mask):
-                k = int(self._rngs[e].integers(0, o["steps_per_cycle"]))
-                H0[e] = min(k * o["dH"], 0.999 * b.stroke)
-        b.reset_copies(mask, H0)
+        for e in np.flatnonzero(mask):
+            H0[e] = start_elongation(self.opts, self.backend.stroke, self._rngs[e], options)
+        self._batch.reset(mask, H0)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        """Reset every sub-env; ``options={"elongation": x}`` (m) starts them all there."""
         if seed is not None:
             seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else seed
             if len(seeds) != self.num_envs:
                 raise ConfigError(f"seed list needs {self.num_envs} entries, got {len(seeds)}")
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
             self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
-        self._reset_mask(np.ones(self.num_envs, dtype=np.bool_))
+        self._reset_mask(np.ones(self.num_envs, dtype=np.bool_), options)
         self._autoreset[:] = False
-        return self.backend.obs.copy(), {}
+        return self._batch.obs.copy(), {}
 
     def step(self, actions):
+        from .batched import actions_finite
+
         a = np.asarray(actions)
         if a.shape != self._act.shape:
             raise ConfigError(f"actions must have shape {self._act.shape}, got {a.shape}")
-        if a.dtype not in (np.float32, np.float64) or not a.flags.c_contiguous:
+        if (a.dtype not in (np.float32, np.float64) or not a.flags.c_contiguous
+                or not a.flags.writeable or not a.flags.aligned):  # fmt: skip
             self._act[:] = a
             a = self._act
         if not actions_finite(a):
             raise ConfigError("actions contain NaN or inf; allowed: finite values in [-1, 1]")
-        b = self.backend
+        bt, st = self._batch, self.backend.state
         # a fresh observation buffer each step: the kernel writes every row of it, so it can
         # be returned without a copy (the caller owns it; the next step writes a new one)
-        b.obs = np.empty_like(b.obs)
-        b.env_step(a)
-        rew = b.rew.copy()
-        term = b.term.copy()
-        trunc = b.trunc.copy()
+        bt.obs = np.empty_like(bt.obs)
+        bt.step(a)
+        res = bt.res
+        rew = res.rew.copy()
+        term = res.term.copy()
+        trunc = res.trunc.copy()
         if self._autoreset.any():
             self._reset_mask(self._autoreset)
             rew[self._autoreset] = 0.0
             term[self._autoreset] = False
             trunc[self._autoreset] = False
         info = {
-            "reward_force": np.where(self._autoreset, 0.0, b.rforce),
-            "reward_energy": np.where(self._autoreset, 0.0, b.renergy),
-            "force": b.force.copy(),
-            "torque_work": b.work.copy(),
-            "elongation": b.H.copy(),
-            "moved": b.moved.copy(),
+            "reward_force": np.where(self._autoreset, 0.0, res.rforce),
+            "reward_energy": np.where(self._autoreset, 0.0, res.renergy),
+            "force": res.force.copy(),
+            "torque_work": res.work.copy(),
+            "elongation": st.H.copy(),
+            "moved": res.moved.copy(),
         }
         self._autoreset = term | trunc
-        return b.obs, rew, term, trunc, info
+        return bt.obs, rew, term, trunc, info
 
 
 def make_square_vector(num_envs: int = 1, **kwargs) -> CatomVectorEnv:

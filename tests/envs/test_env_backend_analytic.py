@@ -8,7 +8,8 @@ import pytest
 
 from catomenv import analytic as A
 from catomenv.errors import ConfigError
-from catomenv.fidelity import analytic_backend as AB
+from catomenv.fidelity import m1_rolling as M1
+from catomenv.fidelity import m3_pump as M3
 from catomenv.fidelity import make_backend
 from catomenv.fidelity.base import STATUS_DEACTIVATED, STATUS_ENGAGED, STATUS_RELEASED, STATUS_STUCK
 from catomenv.physics.state import RECONNECT_HOLD, RECONNECT_INDEX_RULE, RECONNECT_RELEASE
@@ -24,9 +25,9 @@ def test_kernel_fI_matches_eq16():
     h = np.linspace(-A.h0(R) * 0.999, 2 * (math.sqrt(3) - 1) * R * 0.999, 57)
     for mu in (0.0, 0.1, 0.45):
         ref = A.f_I(h, R, TAU, mu)
-        got = np.array([TAU / R * AB.m1_unit_force(x, R, mu) for x in h])
+        got = np.array([TAU / R * M1.m1_unit_force(x, R, mu) for x in h])
         assert np.max(np.abs(got - ref) / ref) < 1e-12
-        al = np.array([AB.m1_alpha(x, R) for x in h])
+        al = np.array([M1.m1_alpha(x, R) for x in h])
         assert np.max(np.abs(al - A.mi_angles(h, R)[0])) < 1e-12
 
 
@@ -34,12 +35,12 @@ def test_kernel_fI_matches_eq16():
 def test_kernel_fIII_matches_recursion_with_per_module_torques(Nz, mu):
     rng = np.random.default_rng(Nz)
     s, c, sb, cb, N = (np.zeros(Nz) for _ in range(5))
-    smin = AB.m3_s_min(AB.K3)
+    smin = M3.m3_s_min(M3.K3)
     assert rel(smin, A.pump_s_min()) < 1e-12
     for h in np.linspace(-R, R, 41)[:-1]:
         taus = rng.uniform(0.2, 1.0, Nz) * TAU
-        AB.m3_geometry(h, R, AB.K3, smin, s, c, sb, cb)
-        got = AB.m3_forces(s, c, sb, cb, taus, R, AB.K3, mu, 1.0, N)
+        M3.m3_geometry(h, R, M3.K3, smin, s, c, sb, cb)
+        got = M3.m3_forces(s, c, sb, cb, taus, R, M3.K3, mu, 1.0, N)
         ref = A.f_III(h, R, TAU, Nz, mu, 1, taus)
         assert rel(got, ref) < 1e-12
         np.testing.assert_allclose(

@@ -13,6 +13,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import catomenv  # noqa: F401  (registers the ids)
+from catomenv import analytic as A
 from catomenv.errors import ConfigError
 from catomenv.fidelity.base import (
     STATUS_DEACTIVATED,
@@ -37,14 +38,16 @@ def _action(n, u_tau, u_rec):
     return a
 
 
+@pytest.mark.parametrize("fidelity", ["elastic", "rigid-frames"])
 @pytest.mark.parametrize("env_id, kw", [(PRIM, {}), (PUMP, {"Nz": 2})])
-def test_gymnasium_and_sb3_check_env(env_id, kw):
+def test_gymnasium_and_sb3_check_env(env_id, kw, fidelity):
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    env = _make(env_id, **kw)
+    env = gym.make(env_id, fidelity=fidelity, **kw)
     gym_check_env(env.unwrapped, skip_render_check=True)
-    sb3_check_env(_make(env_id, **kw).unwrapped, warn=False)
-    assert env.unwrapped.backend.fidelity == "elastic"
+    sb3_check_env(gym.make(env_id, fidelity=fidelity, **kw).unwrapped, warn=False)
+    assert env.unwrapped.backend.fidelity == fidelity
+    assert type(env.unwrapped._step).__name__ == "InterfaceStep"
 
 
 def test_fixed_schedule_reward_matches_analytic_on_mi_primitive():
@@ -163,7 +166,7 @@ def test_dynamic_time_mode():
     obs, _ = env.reset(seed=0)
     be = env.unwrapped.backend
     dt = be.driver.sim.dt
-    forces = []
+    forces, elong = [], []
     for k in range(1, 6):
         obs, r, term, trunc, info = env.step(_action(1, 1.0, 1.0))
         assert np.all(np.isfinite(obs)) and env.observation_space.contains(obs)
@@ -171,9 +174,13 @@ def test_dynamic_time_mode():
         # the wall moved at v for control_interval DEM steps
         assert info["elongation"] == pytest.approx(k * n_int * dt * v, rel=1e-9)
         forces.append(info["force"])
+        elong.append(info["elongation"])
     assert be.driver.steps == 5 * n_int
-    # slow enough for the module to follow the wall: it keeps pushing (mean over steps)
-    assert np.mean(forces) > 0.2 * be.tau / be.r
+    # slow enough for the module to follow the wall: it keeps pushing, oscillating below the
+    # quasi-static force of Eq. (16) at the same elongation (measured: mean 17 % below, the
+    # samples 0.61-0.92 of it; over 12 steps up to 1.014)
+    ratio = np.array(forces) / A.f_I(np.array(elong), be.r, be.tau, be.mu)
+    assert 0.7 < ratio.mean() < 1.0 and ratio.max() < 1.05
     with pytest.raises(ConfigError, match="time_mode"):
         gym.make(PRIM, fidelity="analytic", time_mode="dynamic")
 

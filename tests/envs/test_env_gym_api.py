@@ -14,6 +14,7 @@ import catomenv
 from catomenv import analytic as A
 from catomenv.baselines import FixedSchedule, RandomPolicy
 from catomenv.errors import ConfigError
+from catomenv.fidelity.base import STATUS_ENGAGED, STATUS_RELEASED
 
 SMALL = {
     "catomenv/SquareActuator-v0": {"Nz": 4, "Nx": 1},
@@ -65,24 +66,56 @@ def test_seeded_equivalence(env_id):
     assert len(starts) > 1
 
 
-def _episode_return(env, policy, seed):
+def _episode(env, policy, seed):
+    """(return, infos) of one episode."""
     obs, _ = env.reset(seed=seed)
-    ret = 0.0
+    ret, infos = 0.0, []
     while True:
         a, _ = policy.predict(obs, deterministic=True)
-        obs, r, term, trunc, _ = env.step(a)
+        obs, r, term, trunc, info = env.step(a)
         ret += r
+        infos.append(info)
         if term or trunc:
-            return ret
+            return ret, infos
+
+
+def _paper_force(env, H):
+    """The rigid model's wall force (N) under the fixed schedule at elongations H (m):
+    Eq. (1) (square), Eq. (6) (pump), Eq. (16) with the index rule (primitive)."""
+    u = env.unwrapped
+    b, sp = u.backend, u.backend.scene_params
+    if u.scene == "square":
+        return A.square_force(H, b.r, b.tau, sp["Nz"], sp["Nx"], b.mu, 1, sp["window"])
+    if u.scene == "pump":
+        return A.pump_force(H, b.r, b.tau, sp["Nz"], b.mu)
+    a = np.minimum(np.floor((H + A.h0(b.r)) / (2 * b.r)), sp["n_reattach"])
+    h = H - 2 * b.r * a
+    dead = (a == sp["n_reattach"]) & (h >= 2 * (np.sqrt(3) - 1) * b.r)
+    return np.where(dead, 0.0, A.f_I(np.where(dead, 0.0, h), b.r, b.tau, b.mu))
 
 
 @pytest.mark.parametrize("env_id", IDS)
 @pytest.mark.parametrize("w_energy", [0.0, 0.3])
-def test_fixed_schedule_beats_random(env_id, w_energy):
+def test_fixed_schedule_return_is_the_paper_force_and_random_gets_a_tenth(env_id, w_energy):
     env = gym.make(env_id, w_energy=w_energy, random_start=True, **SMALL[env_id])
-    fixed = np.mean([_episode_return(env, FixedSchedule(), s) for s in range(3)])
-    rand = np.mean([_episode_return(env, RandomPolicy(s), s) for s in range(3)])
-    assert fixed > rand + 1.0
+    u = env.unwrapped
+    unit = u.n_active * u.backend.tau / u.backend.r
+    fixed = []
+    for s in range(3):
+        ret, infos = _episode(env, FixedSchedule(), s)
+        H = np.array([i["elongation"] for i in infos])
+        W = np.array([i["torque_work"] for i in infos])
+        rf = sum(i["reward_force"] for i in infos)
+        re = sum(i["reward_energy"] for i in infos)
+        # the force term is the paper's force per module, step by step (Eqs. (1), (6), (16))
+        assert rf == pytest.approx(np.sum(_paper_force(env, H)) / unit, rel=1e-12)
+        assert re == pytest.approx(-w_energy * W.sum() / (unit * u.opts.dH), rel=1e-12, abs=0)
+        assert ret == pytest.approx(rf + re, rel=1e-12)
+        fixed.append(ret)
+    rand = np.mean([_episode(env, RandomPolicy(s), s)[0] for s in range(3)])
+    # a random policy holds or releases 2/3 of the time and averages zero torque: measured
+    # -11 % to +8 % of the fixed schedule's return
+    assert rand < 0.1 * np.mean(fixed)
 
 
 def test_fixed_schedule_reward_is_paper_force_per_module():
@@ -114,12 +147,15 @@ def test_fixed_schedule_reward_is_paper_force_per_module():
 @pytest.mark.parametrize("env_id", IDS)
 @pytest.mark.parametrize("task", ["push", "lift"])
 def test_generic_interface_path_equals_fused_kernel(env_id, task):
-    """The ActuatorBackend path (what the elastic fidelity uses) gives the same numbers."""
+    """The ActuatorBackend path (what the DEM fidelities use) gives the same numbers: both end
+    in the one Numba env step (catomenv.envs.step). Bit for bit but for the torque work,
+    which the interface reads as a difference of cumulative works (1 ulp)."""
     kw = dict(SMALL[env_id], task=task, w_energy=0.2)
     if task == "lift":
         kw["payload"] = 0.3 * 8 * 16e-12 / 65e-6
-    fast, slow = gym.make(env_id, **kw), gym.make(env_id, fast=False, **kw)
-    assert fast.unwrapped._fast and not slow.unwrapped._fast
+    fast, slow = gym.make(env_id, **kw), gym.make(env_id, _via_interface=True, **kw)
+    assert type(fast.unwrapped._step).__name__ == "AnalyticEnvBatch"
+    assert type(slow.unwrapped._step).__name__ == "InterfaceStep"
     rng = np.random.default_rng(2)
     o1, _ = fast.reset(seed=0)
     o2, _ = slow.reset(seed=0)
@@ -127,11 +163,12 @@ def test_generic_interface_path_equals_fused_kernel(env_id, task):
     for _ in range(80):
         a = np.clip(rng.normal(0.6, 0.6, fast.action_space.shape), -1, 1).astype(np.float32)
         s1, s2 = fast.step(a), slow.step(a)
-        np.testing.assert_allclose(s1[0], s2[0], atol=1e-6)
-        assert s1[1] == pytest.approx(s2[1], rel=1e-12, abs=1e-12)
-        assert s1[2:4] == s2[2:4]
-        for k in ("force", "torque_work", "moved", "elongation"):
-            assert s1[4][k] == pytest.approx(s2[4][k], rel=1e-12, abs=1e-30)
+        np.testing.assert_array_equal(s1[0], s2[0])
+        assert s1[1] == pytest.approx(s2[1], rel=1e-12, abs=1e-12) and s1[2:4] == s2[2:4]
+        for k in ("reward_force", "force", "force_per_module", "moved", "elongation"):
+            assert s1[4][k] == s2[4][k], k
+        for k in ("torque_work", "reward_energy"):
+            assert s1[4][k] == pytest.approx(s2[4][k], rel=1e-12, abs=1e-300), k
         if s1[2] or s1[3]:
             fast.reset(seed=1)
             slow.reset(seed=1)
@@ -173,15 +210,39 @@ def test_dict_action_view_and_clipping():
 
 
 @pytest.mark.parametrize("env_id", IDS)
-def test_render_rgb_array(env_id):
+def test_render_rgb_array_draws_elongation_force_and_states(env_id):
+    from catomenv.envs import render as R
+
     env = gym.make(env_id, render_mode="rgb_array", **SMALL[env_id])
+    u = env.unwrapped
+    n, b = u.n_active, u.backend
     env.reset(seed=0)
+
+    def drawn(frame):
+        """(elongation-bar pixels, force-bar pixels, pixels of each state colour)."""
+        colour = lambda c: int(np.all(frame == c, axis=-1).sum())
+        bar = frame[0], frame[R.BAR // 2]
+        states = {st: colour(R.COLOURS[st]) for st in (STATUS_ENGAGED, STATUS_RELEASED)}
+        return (int(np.all(bar[0] == (120, 120, 120), axis=-1).sum()),
+                int(np.all(bar[1] == (40, 170, 60), axis=-1).sum()), states)  # fmt: skip
+
     f0 = env.render()
-    env.step(np.ones(env.action_space.shape, np.float32))
-    f1 = env.render()
-    for f in (f0, f1):
-        assert f.dtype == np.uint8 and f.ndim == 3 and f.shape[2] == 3
-    assert not np.array_equal(f0, f1)  # the force bar appears once the modules push
+    assert f0.dtype == np.uint8 and f0.shape == (R.HEIGHT, R.WIDTH, 3)
+    e0, g0, c0 = drawn(f0)
+    assert (e0, g0) == (0, 0) and c0[STATUS_ENGAGED] > 0 and c0[STATUS_RELEASED] == 0
+    for _ in range(6):
+        _, _, _, _, info = env.step(np.ones(2 * n, np.float32))
+    e1, g1, c1 = drawn(env.render())
+    # the bars are the elongation / stroke and the force per module / force_scale
+    assert e1 == int(info["elongation"] / b.stroke * R.WIDTH) > 0
+    assert g1 == int(info["force"] / (n * b.force_scale) * (R.WIDTH // 2)) > 0
+    release = np.tile(np.float32([1.0, -1.0]), n)
+    _, _, _, _, info = env.step(release)
+    e2, g2, c2 = drawn(env.render())
+    # every module now drawn in the released colour (the same discs, moved to phase 0 on M-I)
+    assert c2[STATUS_ENGAGED] == 0
+    assert c2[STATUS_RELEASED] == pytest.approx(c1[STATUS_ENGAGED], rel=0.02)
+    assert g2 == 0 and info["force"] == 0.0
 
 
 def test_config_errors():
@@ -209,11 +270,11 @@ def test_config_errors():
 
 
 def test_parallel_env_exposed_and_reconnect_codes_match_physics():
-    from catomenv.envs import core
+    from catomenv.fidelity import base
     from catomenv.physics import state
 
     assert callable(catomenv.parallel_env)
-    assert (core.RECONNECT_INDEX_RULE, core.RECONNECT_HOLD, core.RECONNECT_RELEASE) == (
+    assert (base.RECONNECT_INDEX_RULE, base.RECONNECT_HOLD, base.RECONNECT_RELEASE) == (
         state.RECONNECT_INDEX_RULE,
         state.RECONNECT_HOLD,
         state.RECONNECT_RELEASE,

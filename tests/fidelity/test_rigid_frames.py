@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from catomenv import analytic as an
 from catomenv.bench.accuracy import force_vector, measure_forces, rel_l2
 from catomenv.config import configs_dir, load_config
 from catomenv.errors import ConfigError
@@ -120,6 +121,7 @@ def test_rigid_frames_backend_through_make_backend():
     assert be.n_active == 1
     assert np.count_nonzero(be.driver.sim.bodies.dynamic) == 1
     f = be.quasi_static_step(0.2 * be.r)
-    assert np.isfinite(f) and f > 0
+    # the env primitive starts at h = 0: one increment to h = 0.2 r, Eq. (16) (measured 2e-6)
+    assert f == pytest.approx(an.f_I(0.2 * be.r, be.r, be.tau, 0.2), rel=1e-4)
     with pytest.raises(ConfigError, match="cull"):
         make_backend("primitive", "rigid-frames", cull="yes")

@@ -225,7 +225,7 @@ def test_random_action_sequences_never_nan_and_work_is_bounded(case):
         # each module's force is capped at force_cap tau/r (default 20): |F| <= n cap tau/r
         assert abs(d["force"]) <= env.n_active * 20.0 * env.backend.tau / env.backend.r * (1 + 1e-9)
         # (the increment that reaches full extension may overshoot it by less than dH)
-        assert 0.0 <= d["elongation"] < env.backend.stroke + env.opts["dH"]
+        assert 0.0 <= d["elongation"] < env.backend.stroke + env.opts.dH
     # torque work: >= 0 per step, and no module can roll more than the stroke allows
     b = env.backend
     assert np.all(work >= 0.0)
