@@ -25,15 +25,7 @@ import numpy as np
 from numba import njit
 
 from .._numba import INLINE, KERNEL, invalidate_stale_kernels
-from ..fidelity.base import (
-    RECONNECT_HOLD,
-    RECONNECT_INDEX_RULE,
-    RECONNECT_RELEASE,
-    STATUS_DEACTIVATED,
-    STATUS_ENGAGED,
-    STATUS_RELEASED,
-    STATUS_STUCK,
-)
+from ..fidelity import base as B
 from .spec import (
     ATTACHMENT,
     CONTACT_FORCE,
@@ -127,11 +119,11 @@ def decode_module(u_tau, u_rec, tau):
     elif u_tau < -1.0:
         u_tau = -1.0
     if u_rec < U_RELEASE_BELOW:
-        mode = RECONNECT_RELEASE
+        mode = B.RECONNECT_RELEASE
     elif u_rec < U_HOLD_BELOW:
-        mode = RECONNECT_HOLD
+        mode = B.RECONNECT_HOLD
     else:
-        mode = RECONNECT_INDEX_RULE
+        mode = B.RECONNECT_INDEX_RULE
     return u_tau * tau, mode
 
 
@@ -164,7 +156,7 @@ def write_module_obs(row, i, phase, attachment, force, status, ep):
     """Module row i of the observation from its phase (rad), attachment (count), contact
     force (N) and status (spec.MODULE_FEATURES)."""
     j = N_MODULE_FEATURES * i
-    if status == STATUS_DEACTIVATED:
+    if status == B.STATUS_DEACTIVATED:
         for q in range(N_MODULE_FEATURES):
             row[j + q] = 0.0
         row[j + DEACTIVATED] = 1.0
@@ -173,9 +165,9 @@ def write_module_obs(row, i, phase, attachment, force, status, ep):
     a = attachment / ep.attachment_scale
     row[j + ATTACHMENT] = 0.0 if a < 0.0 else (1.0 if a > 1.0 else a)
     row[j + CONTACT_FORCE] = _clip1(force / ep.force_scale)
-    row[j + ENGAGED] = 1.0 if status == STATUS_ENGAGED else 0.0
-    row[j + STUCK] = 1.0 if status == STATUS_STUCK else 0.0
-    row[j + RELEASED] = 1.0 if status == STATUS_RELEASED else 0.0
+    row[j + ENGAGED] = 1.0 if status == B.STATUS_ENGAGED else 0.0
+    row[j + STUCK] = 1.0 if status == B.STATUS_STUCK else 0.0
+    row[j + RELEASED] = 1.0 if status == B.STATUS_RELEASED else 0.0
     row[j + DEACTIVATED] = 0.0
 
 
@@ -227,8 +219,8 @@ def count_status(status):
     n_eng = 0
     dead = True
     for i in range(status.shape[0]):
-        n_eng += status[i] == STATUS_ENGAGED
-        dead = dead and status[i] == STATUS_DEACTIVATED
+        n_eng += status[i] == B.STATUS_ENGAGED
+        dead = dead and status[i] == B.STATUS_DEACTIVATED
     return n_eng, dead
 
 

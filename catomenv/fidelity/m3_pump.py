@@ -31,19 +31,12 @@ import numpy as np
 from numba import njit
 
 from .._numba import INLINE, KERNEL, invalidate_stale_kernels
-from .base import (
-    RECONNECT_HOLD,
-    RECONNECT_INDEX_RULE,
-    RECONNECT_RELEASE,
-    STATUS_ENGAGED,
-    STATUS_RELEASED,
-    STATUS_STUCK,
-)
+from . import base as B
 
 invalidate_stale_kernels()
 
-_INDEX, _HOLD, _RELEASE = RECONNECT_INDEX_RULE, RECONNECT_HOLD, RECONNECT_RELEASE
-_ENG, _STUCK, _REL = STATUS_ENGAGED, STATUS_STUCK, STATUS_RELEASED
+_INDEX, _HOLD, _RELEASE = B.RECONNECT_INDEX_RULE, B.RECONNECT_HOLD, B.RECONNECT_RELEASE
+_ENG, _STUCK, _REL = B.STATUS_ENGAGED, B.STATUS_STUCK, B.STATUS_RELEASED
 
 SQRT3 = math.sqrt(3.0)
 #: k of mechanism M-III

@@ -32,9 +32,9 @@ import math
 
 import numpy as np
 
+from .. import defaults as D
 from ..analytic import K_PUMP, h0, mi_angles
 from ..config import M4_H_START_R, M5_MAX_STROKE_R
-from ..defaults import E_MODULE, KS_RATIO, MASS_MODULE, MODULE, MU_MODULE, R_MODULE, TAU_MODULE
 from ..errors import CatomenvError, ConfigError
 from ..linkage import Contact, Linkage, Orbit, instantaneous_force
 from ..physics.state import ACTIVE, BLOCK_RX, BLOCK_RZ, BLOCK_Y, FIXED, STRONG, WEAK, MaterialTable
@@ -60,12 +60,12 @@ def mi_local_h(h, r: float):
 def build_m1(
     h_start: float = 0.0,
     *,
-    r: float = R_MODULE,
-    tau: float = TAU_MODULE,
-    E: float = E_MODULE,
-    mu: float = MU_MODULE,
-    ks_ratio: float = KS_RATIO,
-    mass: float = MASS_MODULE,
+    r: float = D.R_MODULE,
+    tau: float = D.TAU_MODULE,
+    E: float = D.E_MODULE,
+    mu: float = D.MU_MODULE,
+    ks_ratio: float = D.KS_RATIO,
+    mass: float = D.MASS_MODULE,
     column_below: int = 2,
     column_above: int = 2,
     name: str = "primitive_m1",
@@ -76,7 +76,7 @@ def build_m1(
     E (Pa), mu (-), ks_ratio (-), mass (kg); column_below/above: fixed modules of B
     below/above the one A starts on.
     """
-    r = MODULE["r"].check("r", r)
+    r = D.MODULE["r"].check("r", r)
     hh0 = h0(r)
     h_start = check_real("h_start", h_start, -hh0, 2 * r - hh0, hi_open=True, unit="m")
     column_below = check_int("column_below", column_below, 1, 64)
@@ -354,8 +354,8 @@ def primitive_reference(kind: str, h, r: float, tau: float) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------- builders
-def build_m2(h_start=0.0, *, r=R_MODULE, tau=TAU_MODULE, E=E_MODULE, mu=MU_MODULE,
-             ks_ratio=KS_RATIO, mass=MASS_MODULE, column_above=2,
+def build_m2(h_start=0.0, *, r=D.R_MODULE, tau=D.TAU_MODULE, E=D.E_MODULE,
+             mu=D.MU_MODULE, ks_ratio=D.KS_RATIO, mass=D.MASS_MODULE, column_above=2,
              name="primitive_m2") -> Scene:  # fmt: skip
     """M-II: A1 pushes A2, both weakly attached to column B and rolling the same way (up).
 
@@ -364,7 +364,7 @@ def build_m2(h_start=0.0, *, r=R_MODULE, tau=TAU_MODULE, E=E_MODULE, mu=MU_MODUL
     equilibrium), the pushed module C of a second frame at (2r, 4r + h_start) (kinematic,
     moved and measured). h_start (m) in [-h0, 2r - h0) (one attachment, Eq. (2)); SI units.
     """
-    r = MODULE["r"].check("r", r)
+    r = D.MODULE["r"].check("r", r)
     hh0 = h0(r)
     h_start = check_real("h_start", h_start, -hh0, 2 * r - hh0, hi_open=True, unit="m")
     column_above = check_int("column_above", column_above, 1, 64)
@@ -386,8 +386,8 @@ def build_m2(h_start=0.0, *, r=R_MODULE, tau=TAU_MODULE, E=E_MODULE, mu=MU_MODUL
                         {"h_start": float(h_start), "k": 1.0})  # fmt: skip
 
 
-def build_m4(h_start=-1.9 * R_MODULE, *, r=R_MODULE, tau=TAU_MODULE, E=E_MODULE,
-             mu=MU_MODULE, ks_ratio=KS_RATIO, mass=MASS_MODULE,
+def build_m4(h_start=-1.9 * D.R_MODULE, *, r=D.R_MODULE, tau=D.TAU_MODULE,
+             E=D.E_MODULE, mu=D.MU_MODULE, ks_ratio=D.KS_RATIO, mass=D.MASS_MODULE,
              name="primitive_m4") -> Scene:  # fmt: skip
     """M-IV, mirror reading (see the comment above): A1 on wall C pushes A2 on wall D.
 
@@ -399,7 +399,7 @@ def build_m4(h_start=-1.9 * R_MODULE, *, r=R_MODULE, tau=TAU_MODULE, E=E_MODULE,
     wall (no bond; only at the straight column, outside the range). Placed at the linkage
     equilibrium at h_start (m, in [m4_h_min(r), -0.1 r]); SI units.
     """
-    r = MODULE["r"].check("r", r)
+    r = D.MODULE["r"].check("r", r)
     h_start = check_real("h_start", h_start, m4_h_min(r), M4_H_MAX_R * r, unit="m")
     sol = m4_linkage(r, tau).solve(h_start, _m4_guess(h_start, r))
     L = 2.0 * K_PUMP * r
@@ -429,8 +429,9 @@ def build_m4(h_start=-1.9 * R_MODULE, *, r=R_MODULE, tau=TAU_MODULE, E=E_MODULE,
                          "theta_start": sol.theta.copy()})  # fmt: skip
 
 
-def build_m5(*, r=R_MODULE, tau=TAU_MODULE, E=E_MODULE, mu=MU_MODULE, ks_ratio=KS_RATIO,
-             mass=MASS_MODULE, column_above=2, name="primitive_m5") -> Scene:  # fmt: skip
+def build_m5(*, r=D.R_MODULE, tau=D.TAU_MODULE, E=D.E_MODULE, mu=D.MU_MODULE,
+             ks_ratio=D.KS_RATIO, mass=D.MASS_MODULE, column_above=2,
+             name="primitive_m5") -> Scene:  # fmt: skip
     """M-V: A rolls at once over B (x = 0, climbing up) and D (x = 4r, climbing down).
 
     Weakly attached to B_0 and D_0 (collinear, A at (2r, 0)); rolling without slip on both

@@ -34,17 +34,8 @@ import math
 
 import numpy as np
 
+from .. import defaults as D
 from ..analytic import K_PUMP, pump_angles
-from ..defaults import (
-    E_MODULE,
-    KS_RATIO,
-    MASS_MODULE,
-    MODULE,
-    MU_MODULE,
-    R_MODULE,
-    SCENE,
-    TAU_MODULE,
-)
 from ..physics.state import ACTIVE, BLOCK_RX, BLOCK_RZ, BLOCK_Y, FIXED, STRONG, WEAK, MaterialTable
 from ..validation import check_int, check_real
 from .lattice import LOWER_GROUP, UPPER_GROUP, BodyList
@@ -57,12 +48,12 @@ def build_pump(
     Nz: int,
     *,
     h_start: float = 0.0,
-    r: float = R_MODULE,
-    tau: float = TAU_MODULE,
-    E: float = E_MODULE,
-    mu: float = MU_MODULE,
-    ks_ratio: float = KS_RATIO,
-    mass: float = MASS_MODULE,
+    r: float = D.R_MODULE,
+    tau: float = D.TAU_MODULE,
+    E: float = D.E_MODULE,
+    mu: float = D.MU_MODULE,
+    ks_ratio: float = D.KS_RATIO,
+    mass: float = D.MASS_MODULE,
     column_below: int = 1,
     column_above: int = 2,
     planar: bool = False,
@@ -76,8 +67,8 @@ def build_pump(
     below the lowest / above the highest attachment; planar: block out-of-plane motion of
     the actives; device_radius_r: device radius in units of r.
     """
-    Nz = SCENE["Nz"].check("Nz", Nz)
-    r = MODULE["r"].check("r", r)
+    Nz = D.SCENE["Nz"].check("Nz", Nz)
+    r = D.MODULE["r"].check("r", r)
     h_start = check_real("h_start", h_start, -r, r, hi_open=True, unit="m")
     column_below = check_int("column_below", column_below, 0, 64)
     column_above = check_int("column_above", column_above, 1, 512)

@@ -41,18 +41,8 @@ import math
 
 import numpy as np
 
+from .. import defaults as D
 from ..analytic import n_active_square
-from ..defaults import (
-    BACKEND_SCENE,
-    E_MODULE,
-    KS_RATIO,
-    MASS_MODULE,
-    MODULE,
-    MU_MODULE,
-    R_MODULE,
-    SCENE,
-    TAU_MODULE,
-)
 from ..errors import ConfigError
 from ..physics.state import ACTIVE, FIXED, STRONG, WEAK, MaterialTable
 from ..validation import check_choice
@@ -109,12 +99,12 @@ def build_square(
     Nx: int,
     window: str = "single",
     *,
-    r: float = R_MODULE,
-    tau: float = TAU_MODULE,
-    E: float = E_MODULE,
-    mu: float = MU_MODULE,
-    ks_ratio: float = KS_RATIO,
-    mass: float = MASS_MODULE,
+    r: float = D.R_MODULE,
+    tau: float = D.TAU_MODULE,
+    E: float = D.E_MODULE,
+    mu: float = D.MU_MODULE,
+    ks_ratio: float = D.KS_RATIO,
+    mass: float = D.MASS_MODULE,
     name: str | None = None,
 ) -> Scene:
     """Build the ``Nz x Nx`` square linear actuator (see the module docstring).
@@ -122,10 +112,10 @@ def build_square(
     Parameters: Nz (modules between the planes, >= 2), Nx (layers, >= 1), window
     (``single``/``double``), r (m), tau (N m), E (Pa), mu (-), ks_ratio (-), mass (kg).
     """
-    Nz = BACKEND_SCENE["square"]["Nz"].check("Nz", Nz)
-    Nx = SCENE["Nx"].check("Nx", Nx)
+    Nz = D.BACKEND_SCENE["square"]["Nz"].check("Nz", Nz)
+    Nx = D.SCENE["Nx"].check("Nx", Nx)
     window = check_choice("window", window, ("single", "double"))
-    r = MODULE["r"].check("r", r)
+    r = D.MODULE["r"].check("r", r)
     d = 2.0 * r
     bl = BodyList()
     ijz, ring = [], []
