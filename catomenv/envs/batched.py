@@ -128,8 +128,9 @@ class AnalyticEnvBatch:
         # bound entry points do not pickle (async vector envs, SuperSuit): bind again on use
         return {**self.__dict__, "_bound": {}, "_reset_bound": None}
 
-    def reset(self, mask: np.ndarray, elongations: np.ndarray) -> None:
-        """Reset the copies in ``mask`` to ``elongations`` (m) and observe them."""
+    def reset(self, mask: np.ndarray, elongations: np.ndarray, seed: int | None = None) -> None:
+        """Reset the copies in ``mask`` to ``elongations`` (m) and observe them (the rigid
+        model has no randomness: ``seed`` is not used)."""
         b = self.backend
         mask = np.ascontiguousarray(mask, dtype=np.bool_)
         b.reset_copies(mask, elongations)

@@ -107,7 +107,10 @@ COMMON_DOC = """
     * ``fidelity``: "analytic" (rigid formulas, default), "elastic" (the DEM,
       :mod:`catomenv.fidelity.elastic`: its module docstring lists what each observation
       and control means there; the structure starts relaxed under the fixed schedule, so
-      its first observation has the preloaded contact forces).
+      its first observation has the preloaded contact forces) or "rigid-frames" (the DEM
+      with every frame one rigid body, :mod:`catomenv.fidelity.rigid_frames`). Every
+      fidelity's step ends in the same reward, episode end and observation
+      (:mod:`catomenv.envs.step`).
     * ``task``: "push" (default) or "lift"; ``payload`` (N, default
       ``0.5 * n_active * tau / r``).
     * ``dH``: wall increment per step (m, default 2r/32, allowed (0, r]).
@@ -174,6 +177,10 @@ def action_space(n_active: int, fmt: str = "box") -> spaces.Space:
     return spaces.Box(-1.0, 1.0, shape=(2 * n_active,), dtype=np.float32)
 
 
+#: keys of ``reset(options=...)``: ``elongation`` (m), the start of the episode
+RESET_OPTIONS = ("elongation",)
+
+
 def start_elongation(opts: EnvOptions, stroke: float, rng, options: dict | None) -> float:
     """Elongation (m) of a new episode: ``options["elongation"]`` if given (in [0, stroke)),
     else 0 or, with ``random_start``, a multiple of dH within the first cycle from ``rng``."""
@@ -188,36 +195,31 @@ def start_elongation(opts: EnvOptions, stroke: float, rng, options: dict | None)
     return min(H0, 0.999 * stroke)
 
 
-#: keys of ``reset(options=...)``: ``elongation`` (m), the start of the episode
-RESET_OPTIONS = ("elongation",)
-
-
 class InterfaceStep:
     """The env step through the :class:`~catomenv.fidelity.base.ActuatorBackend` interface
     (every fidelity; the DEM fidelities' env path): the backend advances one step, then the
     Numba env step (:func:`catomenv.envs.step.finish_copies`) computes reward, termination
-    and observation from its outcome and module state. Same attributes and methods as a
-    batched step with one copy (``obs``, ``res``, ``cnt``, ``H``, ``reset``, ``step``)."""
+    and observation from its :class:`~catomenv.envs.step.Outcome` and
+    :class:`~catomenv.envs.step.ModuleView`. Same attributes and methods as a batched step
+    with one copy (``obs``, ``res``, ``cnt``, ``H``, ``reset``, ``step``)."""
 
     def __init__(self, backend, opts: EnvOptions):
-        from .step import env_params, new_counters, new_result
+        from .step import env_params, new_counters, new_module_view, new_outcome, new_result
 
         self.backend, self.opts = backend, opts
         self.ep = env_params(opts, backend)
         n = backend.n_active
         self.cnt, self.res = new_counters(1), new_result(1)
         self.obs = np.zeros((1, n_obs(n)), dtype=np.float32)
-        self.H = np.zeros(1)
+        self.out = new_outcome(1)
+        self.view = new_module_view(1, n)
+        self.H = self.out.H
         self._one = np.ones(1, dtype=np.bool_)
-        self._out = np.zeros((4, 1))  # F (N), W (J), dH (m), moved
-        self._moved = np.zeros(1, dtype=np.bool_)
         self._ctl = (np.zeros((1, n)), np.zeros((1, n), dtype=np.int8))
-        self._ms = (np.zeros((1, n)), np.zeros((1, n), dtype=np.int64), np.zeros((1, n)),
-                    np.zeros((1, n), dtype=np.int8))  # fmt: skip
 
     def _observe_state(self) -> None:
         ms = self.backend.module_state()
-        for dst, key in zip(self._ms, ("phase", "attachment", "contact_force", "status")):
+        for key, dst in zip(self.view._fields, self.view):
             dst[0] = ms[key]
         self.H[0] = self.backend.elongation
 
@@ -226,12 +228,12 @@ class InterfaceStep:
 
         self.backend.reset(seed=seed, elongation=float(elongations[0]))
         self._observe_state()
-        observe_copies(self._one, self.H, *self._ms, self.ep, self.cnt, self.obs)
+        observe_copies(self._one, self.H, self.view, self.ep, self.cnt, self.obs)
 
     def step(self, actions: np.ndarray) -> None:
         from .step import decode_batch, finish_copies
 
-        b, o = self.backend, self.opts
+        b, o, out = self.backend, self.opts, self.out
         torque, mode = self._ctl
         decode_batch(actions, self.ep.tau, torque, mode)
         b.set_controls(torque[0], mode[0])
@@ -242,13 +244,10 @@ class InterfaceStep:
             F, moved = b.lift_step(o.dH, o.payload)
         else:
             F, moved = b.quasi_static_step(o.dH), True
-        W = b.torque_work() - w0
-        dH = max(b.elongation - H0, 0.0) if o.time_mode == "dynamic" else o.dH
-        self._out[:, 0] = F, W, dH, 0.0
-        self._moved[0] = moved
+        out.force[0], out.work[0], out.moved[0] = F, b.torque_work() - w0, moved
+        out.dH[0] = max(b.elongation - H0, 0.0) if o.time_mode == "dynamic" else o.dH
         self._observe_state()
-        finish_copies(self._one, self._out[0], self._out[1], self._out[2], self._moved, self.H,
-                      *self._ms, self.ep, self.cnt, self.res, self.obs)  # fmt: skip
+        finish_copies(self._one, out, self.view, self.ep, self.cnt, self.res, self.obs)
 
 
 class CatomEnv(gym.Env):
@@ -294,10 +293,7 @@ class CatomEnv(gym.Env):
         super().reset(seed=seed)
         self._H0[0] = start_elongation(self.opts, self.backend.stroke, self.np_random, options)
         s = self._step
-        if isinstance(s, InterfaceStep):
-            s.reset(self._one, self._H0, seed=seed)
-        else:
-            s.reset(self._one, self._H0)
+        s.reset(self._one, self._H0, seed=seed)
         self._F = 0.0
         return s.obs[0].copy(), {"elongation": float(s.H[0])}
 

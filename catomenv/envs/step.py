@@ -11,7 +11,9 @@ State in named groups (shape, unit; ``N`` copies):
 
 * :class:`EnvParams` -- the task and the normalisation, the same for every copy;
 * :class:`Counters` -- per-copy episode counters;
-* :class:`StepResult` -- per-copy outcome of the last step;
+* :class:`StepResult` -- per-copy outcome of the last step (reward, episode end);
+* :class:`Outcome`, :class:`ModuleView` -- what a backend without a fused kernel reports
+  of a step and of its modules (the inputs of :func:`finish_copies`);
 * the observation, ``obs`` (N, n_obs) float32, a separate argument (the vector env hands a
   fresh buffer to the caller every step).
 """
@@ -225,29 +227,65 @@ def count_status(status):
 
 
 # --- batched entry points for backends without a fused kernel (the DEM fidelities) ---------
+class ModuleView(NamedTuple):
+    """What a backend reports of each module (``ActuatorBackend.module_state`` keys), for
+    N copies of n modules."""
+
+    phase: np.ndarray  # (N, n) rad, rolling angle
+    attachment: np.ndarray  # (N, n) int64, reattachments made (-1: no partner)
+    contact_force: np.ndarray  # (N, n) N, force on what the module pushes
+    status: np.ndarray  # (N, n) int8, STATUS_*
+
+
+class Outcome(NamedTuple):
+    """What a backend reports of a step, for N copies."""
+
+    force: np.ndarray  # (N,) N, wall force at the end of the step
+    work: np.ndarray  # (N,) J, torque work of the step
+    dH: np.ndarray  # (N,) m, wall increment of the step (for the energy reward)
+    moved: np.ndarray  # (N,) bool, the wall advanced
+    H: np.ndarray  # (N,) m, elongation at the end of the step
+
+
+def new_module_view(n_envs: int, n: int) -> ModuleView:
+    return ModuleView(np.zeros((n_envs, n)), np.zeros((n_envs, n), np.int64),
+                      np.zeros((n_envs, n)), np.zeros((n_envs, n), np.int8))  # fmt: skip
+
+
+def new_outcome(n_envs: int) -> Outcome:
+    f = lambda: np.zeros(n_envs)
+    return Outcome(f(), f(), f(), np.zeros(n_envs, np.bool_), f())
+
+
+@njit(**INLINE)
+def write_modules(e, mv, ep, obs):
+    """Every module row of copy e's observation from the module view."""
+    for i in range(mv.status.shape[1]):
+        write_module_obs(obs[e], i, mv.phase[e, i], mv.attachment[e, i],
+                         mv.contact_force[e, i], mv.status[e, i], ep)  # fmt: skip
+
+
 @njit(**KERNEL)
-def observe_copies(mask, H, phase, att, fmod, status, ep, cnt, obs):
+def observe_copies(mask, H, mv, ep, cnt, obs):
     """Reset the counters of every copy e with mask[e] and write its first observation
-    from its module state (phase rad, att count, fmod N, status; (N, n)) at H (m)."""
+    from its module view at elongation H[e] (m)."""
     for e in range(H.shape[0]):
-        if not mask[e]:
-            continue
-        cnt.t[e] = 0
-        cnt.stall[e] = 0
-        for i in range(status.shape[1]):
-            write_module_obs(obs[e], i, phase[e, i], att[e, i], fmod[e, i], status[e, i], ep)
-        write_global_obs(obs[e], H[e], 0.0, 0, 0, ep)
+        if mask[e]:
+            cnt.t[e] = 0
+            cnt.stall[e] = 0
+            write_modules(e, mv, ep, obs)
+            write_global_obs(obs[e], H[e], 0.0, 0, 0, ep)
 
 
 @njit(**KERNEL)
-def finish_copies(mask, F, W, dH, moved, H, phase, att, fmod, status, ep, cnt, res, obs):
-    """End the step of every copy e with mask[e]: :func:`end_step` and its observation,
-    from the backend's outcome (F N, W J, dH m, moved; (N,)) and module state ((N, n))."""
-    for e in range(H.shape[0]):
-        if not mask[e]:
-            continue
-        n_eng, dead = count_status(status[e])
-        end_step(e, F[e], W[e], dH[e], moved[e], n_eng, dead, H[e], ep, cnt, res)
-        for i in range(status.shape[1]):
-            write_module_obs(obs[e], i, phase[e, i], att[e, i], fmod[e, i], status[e, i], ep)
-        write_global_obs(obs[e], H[e], F[e], cnt.t[e], cnt.stall[e], ep)
+def finish_copies(mask, out, mv, ep, cnt, res, obs):
+    """End the step of every copy e with mask[e] from the backend's :class:`Outcome` and
+    :class:`ModuleView`: :func:`end_step` (reward, counters, episode end) and the
+    observation."""
+    for e in range(out.H.shape[0]):
+        if mask[e]:
+            n_eng, dead = count_status(mv.status[e])
+            end_step(e, out.force[e], out.work[e], out.dH[e], out.moved[e], n_eng, dead,
+                     out.H[e], ep, cnt, res)  # fmt: skip
+            write_modules(e, mv, ep, obs)
+            write_global_obs(obs[e], out.H[e], out.force[e], cnt.t[e], cnt.stall[e], ep)

@@ -58,7 +58,7 @@ def _dispatch(name: str):
     parameters. The implementation is compiled as its own function (with the mechanism's
     rules inlined into it) and called; inlining it too (``overload(inline="always")``)
     measured no faster and, with the pump's twice-inlined wall force, gave wrong forces
-    (Numba 0.62)."""
+    (Numba 0.68)."""
     sigs = [tuple(inspect.signature(getattr(m, name).py_func).parameters)
             for m in MECHANISMS.values()]  # fmt: skip
     if len({len(x) for x in sigs}) != 1:
