@@ -27,6 +27,7 @@ import os
 import time
 
 from ..errors import ConfigError
+from ..sweep.worker import same_columns
 
 TITLE = "sweep engines: startup and overhead per run (serial, local pool, Ray tasks/actors)"
 
@@ -51,8 +52,7 @@ def _cfgs(n: int):
 def _same(a: list, b: list) -> bool:
     return all(
         x["status"] == y["status"] == "ok"
-        and x["columns"].keys() == y["columns"].keys()
-        and all(x["columns"][k].tobytes() == y["columns"][k].tobytes() for k in x["columns"])
+        and same_columns(x["columns"], y["columns"])
         for x, y in zip(a, b)
     )
 

@@ -22,6 +22,8 @@ import traceback
 from functools import lru_cache
 from pathlib import Path
 
+import numpy as np
+
 #: result statuses of one run
 OK, FAILED = "ok", "failed"
 
@@ -183,3 +185,21 @@ __all__ = [
     "source_hash",
     "warm_up",
 ]
+
+
+def same_columns(a: dict, b: dict) -> bool:
+    """True if two result-column dicts are identical: numeric columns bit for bit
+    (NaN included), text columns (dtype object, e.g. ``lifting_status``) value for value."""
+    if a.keys() != b.keys():
+        return False
+    for k in a:
+        x, y = np.asarray(a[k]), np.asarray(b[k])
+        if x.dtype != y.dtype or x.shape != y.shape:
+            return False
+        if x.dtype == object:
+            if x.tolist() != y.tolist():
+                return False
+        elif x.tobytes() != y.tobytes():
+            return False
+    return True
+

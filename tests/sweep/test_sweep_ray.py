@@ -113,12 +113,12 @@ def test_a_killed_actor_is_restarted_and_its_run_retried(base, local_sweep, engi
 def test_figure_sweeps_run_on_ray_with_the_same_numbers(base, engine):
     from catomenv.figures._dem import run_many
     from catomenv.sweep import use_engine
+    from catomenv.sweep.worker import same_columns
 
     cfgs = [r.cfg for r in expand(base, {"module.mu": [0.1, 0.3]})]
     local = run_many(cfgs, workers=1)
     with use_engine(engine):
         remote = run_many(cfgs)
+    assert "lifting_status" in local[0][0]  # a text column rides along with the numbers
     for (a, _), (b, _) in zip(local, remote):
-        assert a.keys() == b.keys()
-        for k in a:
-            assert a[k].tobytes() == b[k].tobytes(), k
+        assert same_columns(a, b)
