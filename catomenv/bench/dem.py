@@ -216,48 +216,36 @@ def time_full(nx, ny, nz, steps, repeat):
     }
 
 
+def bare_groups(sim):
+    """The groups of ``sim`` with its contact list cut to the live rows (the fixed list of
+    the bare kernel, :func:`catomenv.physics.bare.bare_steps`) and the energy ledger off."""
+    from ..physics.detect import body_row_index
+    from ..physics.groups import Scratch
+    from ..physics.layout import F_LIVE
+
+    C = sim._C
+    live = np.flatnonzero(C.flags[: C.n] & F_LIVE)
+    rows = {f: np.ascontiguousarray(getattr(C, f)[live]) for f in C._fields
+            if f not in ("n", "act", "n_act", "body_start", "body_rows", "pos_build")}  # fmt: skip
+    start, body_rows = body_row_index(rows["ids"], len(live), sim.bodies.n)
+    Cb = C._replace(n=len(live), n_act=0, body_start=start, body_rows=body_rows, **rows)
+    m = max(len(live), 1)
+    S = Scratch(np.zeros((m, 3)), np.zeros((m, 3)), np.zeros((m, 3)),
+                np.zeros(m, dtype=np.int32), sim._S.maxidx)  # fmt: skip
+    return sim._B, Cb, sim._P, S, sim._R, sim._p._replace(track_energy=False)
+
+
 def time_bare(nx, ny, nz, steps, repeat):
-    """Throughput of the fixed-list kernel (same law, no detection or cohesion rule)."""
+    """Throughput of the fixed-list kernel (same law, no detection, rule or fix-up)."""
     from ..physics import DEMParams, Simulation
     from ..physics.bare import bare_steps
-    from ..physics.layout import CI_FLAGS, F_LIVE, P_TRACK
 
     b, mt = packing(nx, ny, nz)
     sim = Simulation(b, mt, DEMParams(dt_safety=0.3, damping=0.3))
-    live = np.flatnonzero(sim._CI[: sim._nc, CI_FLAGS] & F_LIVE)
-    CI = np.ascontiguousarray(sim._CI[live])
-    CF = np.ascontiguousarray(sim._CF[live])
-    prm = sim.prm.copy()
-    prm[P_TRACK] = 0.0
-    bb = sim.bodies
-    args = (
-        bb.pos,
-        bb.vel,
-        bb.angvel,
-        bb.quat,
-        bb.radius,
-        bb.mass,
-        bb.inertia,
-        sim._inv_mass,
-        sim._inv_inertia,
-        bb.dynamic,
-        bb.blocked,
-        bb.force,
-        bb.torque,
-        CI,
-        CF,
-        len(live),
-        sim._fc,
-        sim._tc,
-        sim._EN,
-        sim._pos_build,
-        sim._ACC,
-        sim._IST,
-        prm,
-    )
-    bare_steps(20, *args)
-    wall, cpu = _best_time(lambda: bare_steps(steps, *args), repeat)
-    nc = len(live)
+    groups = bare_groups(sim)
+    bare_steps(20, *groups)
+    wall, cpu = _best_time(lambda: bare_steps(steps, *groups), repeat)
+    nc = groups[1].n
     return {
         "n_contacts": int(nc),
         "steps_per_s": steps / wall,

@@ -1,7 +1,9 @@
 """Lower-bound kernel for benchmarks: the same contact law and integrator on a fixed list.
 
-No contact detection, no liveness bookkeeping, no cohesion rule: every row of the list is
-a live interaction for ever. ``catomenv bench dem`` compares the full kernel against it.
+No contact detection, no cohesion rule, no fix-up of rare events: every row of the list
+is taken to be a live interaction in its ordinary elastic state for ever (a row that
+would need an event contributes nothing; their count is returned). ``catomenv bench dem``
+compares the full kernel against it.
 """
 
 from __future__ import annotations
@@ -9,67 +11,18 @@ from __future__ import annotations
 from numba import njit
 
 from ._jit import EXACT
-from .contact import contact_forces
+from .contact import body_reduction, law_pass
 from .integrate import integrate
-from .layout import P_DT
 
 
 @njit(**EXACT)
-def bare_steps(
-    nsteps,
-    pos,
-    vel,
-    angvel,
-    quat,
-    radius,
-    mass,
-    inertia,
-    inv_mass,
-    inv_inertia,
-    dynamic,
-    blocked,
-    fext,
-    text,
-    CI,
-    CF,
-    nc,
-    fc,
-    tc,
-    EN,
-    pos_build,
-    ACC,
-    IST,
-    prm,
-):
-    """nsteps of: reset forces, contact_forces(full=False) on rows 0..nc-1, integrate."""
-    dt = prm[P_DT]
-    n = pos.shape[0]
+def bare_steps(nsteps, B, C, P, S, R, p):
+    """nsteps of :func:`~catomenv.physics.contact.law_pass`, the per-body reduction and
+    :func:`~catomenv.physics.integrate.integrate` on rows 0..C.n-1 (groups as in
+    :func:`catomenv.physics.step.run_steps`). Returns the number of event rows seen."""
+    n_ev = 0
     for _ in range(nsteps):
-        for b in range(n):
-            for c in range(3):
-                fc[b, c] = 0.0
-                tc[b, c] = 0.0
-        contact_forces(nc, CI, CF, pos, vel, angvel, quat, radius, fc, tc, dt, False)
-        integrate(
-            pos,
-            vel,
-            angvel,
-            quat,
-            radius,
-            mass,
-            inertia,
-            inv_mass,
-            inv_inertia,
-            dynamic,
-            blocked,
-            fc,
-            tc,
-            fext,
-            text,
-            EN,
-            pos_build,
-            ACC,
-            IST,
-            prm,
-        )
-    return nsteps
+        n_ev += law_pass(C, P, B, S, p.dt)
+        body_reduction(C, S, B)
+        integrate(B, C.pos_build, R, p)
+    return n_ev

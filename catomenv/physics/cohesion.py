@@ -17,7 +17,7 @@ from numba import njit
 
 from ._jit import EXACT, EXACT_INLINE
 from .contact import make_bond
-from .layout import CF_MB, CF_MT, CI_FLAGS, CI_I, CI_J, CI_KIND, CI_PAIRKIND, F_BROKEN, F_LIVE
+from .layout import F_BROKEN, F_LIVE
 from .state import (
     ACTIVE,
     NO_BOND,
@@ -37,22 +37,24 @@ NO_NEIGHBOUR = -(2**62)
 
 
 @njit(**EXACT)
-def max_neighbour_index(act, n_act, CI, role, index, maxidx):
+def max_neighbour_index(C, B, maxidx):
     """Highest index among all live neighbours of every ACTIVE body (Sec. 3.3), in maxidx.
 
-    Only the contact slots in ``act`` (those with an active body) are visited; bodies with
-    no live neighbour get NO_NEIGHBOUR.
+    Only the rows in ``C.act`` (those with an active body) are visited; bodies with no
+    live neighbour get NO_NEIGHBOUR.
     """
-    for a in range(n_act):
-        k = act[a]
-        maxidx[CI[k, CI_I]] = NO_NEIGHBOUR
-        maxidx[CI[k, CI_J]] = NO_NEIGHBOUR
-    for a in range(n_act):
-        k = act[a]
-        if CI[k, CI_FLAGS] & F_LIVE == 0:
+    role = B.role
+    index = B.index
+    for a in range(C.n_act):
+        k = C.act[a]
+        maxidx[C.ids[k, 0]] = NO_NEIGHBOUR
+        maxidx[C.ids[k, 1]] = NO_NEIGHBOUR
+    for a in range(C.n_act):
+        k = C.act[a]
+        if C.flags[k] & F_LIVE == 0:
             continue
-        i = CI[k, CI_I]
-        j = CI[k, CI_J]
+        i = C.ids[k, 0]
+        j = C.ids[k, 1]
         if role[i] == _ACTIVE and index[j] > maxidx[i]:
             maxidx[i] = index[j]
         if role[j] == _ACTIVE and index[i] > maxidx[j]:
@@ -87,87 +89,70 @@ def rule_kind(pk, cur, act_i, act_j, rec_i, rec_j, idx_i, idx_j, max_i, max_j):
 
 
 @njit(**EXACT_INLINE)
-def wanted_bond(k, CI, role, index, reconnect, maxidx):
+def wanted_bond(k, C, B, maxidx):
     """:func:`rule_kind` of contact row k (bond kind it should have, -1 = keep)."""
-    i = CI[k, CI_I]
-    j = CI[k, CI_J]
+    i = C.ids[k, 0]
+    j = C.ids[k, 1]
     return rule_kind(
-        CI[k, CI_PAIRKIND],
-        CI[k, CI_KIND],
-        role[i] == _ACTIVE,
-        role[j] == _ACTIVE,
-        reconnect[i],
-        reconnect[j],
-        index[i],
-        index[j],
+        C.pair_kind[k],
+        C.kind[k],
+        B.role[i] == _ACTIVE,
+        B.role[j] == _ACTIVE,
+        B.reconnect[i],
+        B.reconnect[j],
+        B.index[i],
+        B.index[j],
         maxidx[i],
         maxidx[j],
     )
 
 
 @njit(**EXACT_INLINE)
-def set_bond(k, kind, CI, CF, quat):
+def set_bond(k, kind, C, quat):
     """Bond contact k (:func:`catomenv.physics.contact.make_bond`) unless its cohesion was
     broken by strength (cohesionBroken, latched until the interaction is erased).
     Returns whether the bond was made."""
-    if CI[k, CI_FLAGS] & F_BROKEN:
+    if C.flags[k] & F_BROKEN:
         return False
-    make_bond(k, kind, CI, CF, quat)
+    make_bond(k, kind, C, quat)
     return True
 
 
 @njit(**EXACT_INLINE)
-def release_bond(k, CI, CF):
+def release_bond(k, C):
     """SetBreakingState without the cohesionBroken latch: adhesion off, moments off."""
-    CI[k, CI_KIND] = _NO_BOND
-    for c in range(CF_MB, CF_MB + 3):
-        CF[k, c] = 0.0
-    CF[k, CF_MT] = 0.0
+    C.kind[k] = _NO_BOND
+    for c in range(3):
+        C.mb[k, c] = 0.0
+    C.mt[k] = 0.0
 
 
 @njit(**EXACT)
-def change_bond(k, want, CI, CF, quat):
+def change_bond(k, want, C, quat):
     """Give live contact k the bond kind ``want`` != its current one (release the old
     bond first, :func:`release_bond`; a new bond is not made if cohesion was broken by
     strength, :func:`set_bond`). A real call: it runs only when the rule changes a bond."""
-    if CI[k, CI_KIND] != _NO_BOND:
-        release_bond(k, CI, CF)
+    if C.kind[k] != _NO_BOND:
+        release_bond(k, C)
     if want != _NO_BOND:
-        set_bond(k, want, CI, CF, quat)
+        set_bond(k, want, C, quat)
 
 
 @njit(**EXACT_INLINE)
-def apply_rule(k, CI, CF, role, index, reconnect, maxidx, quat):
+def apply_rule(k, C, B, maxidx):
     """Apply the Sec. 3.3 rule to live contact k: create, keep or break its bond."""
-    want = wanted_bond(k, CI, role, index, reconnect, maxidx)
-    if want < 0 or want == CI[k, CI_KIND]:
+    want = wanted_bond(k, C, B, maxidx)
+    if want < 0 or want == C.kind[k]:
         return
-    change_bond(k, want, CI, CF, quat)
+    change_bond(k, want, C, B.quat)
 
 
 @njit(**EXACT)
-def rule_pass(act, n_act, CI, CF, role, index, reconnect, maxidx, quat):
-    """:func:`apply_rule` on every live row listed in ``act`` (after
-    :func:`max_neighbour_index`), written out so that the loop touches the arrays directly
-    (an inlined helper taking arrays costs atomic reference-count updates per row)."""
-    for a in range(n_act):
-        k = act[a]
-        if CI[k, CI_FLAGS] & F_LIVE == 0:
+def rule_pass(C, B, maxidx):
+    """:func:`apply_rule` on every live row listed in ``C.act`` (after
+    :func:`max_neighbour_index`)."""
+    for a in range(C.n_act):
+        k = C.act[a]
+        if C.flags[k] & F_LIVE == 0:
             continue
-        i = CI[k, CI_I]
-        j = CI[k, CI_J]
-        cur = CI[k, CI_KIND]
-        want = rule_kind(
-            CI[k, CI_PAIRKIND],
-            cur,
-            role[i] == _ACTIVE,
-            role[j] == _ACTIVE,
-            reconnect[i],
-            reconnect[j],
-            index[i],
-            index[j],
-            maxidx[i],
-            maxidx[j],
-        )
-        if want >= 0 and want != cur:
-            change_bond(k, want, CI, CF, quat)
+        apply_rule(k, C, B, maxidx)

@@ -8,14 +8,30 @@ Sign conventions (Yade): ``n`` points from body 1 (i) to body 2 (j); ``un = R1 +
 ``-(Fn n + Fs)`` acts on body 1 at the contact point and the opposite on body 2; the moment
 ``M`` acts as ``-M`` on body 1 and ``+M`` on body 2.
 
-Performance notes: the per-contact loop (:func:`contact_forces`) reads and writes the
-arrays itself and calls only scalar helpers. Helpers taking arrays, once inlined in a hot
-loop, made Numba emit atomic reference-count updates per call (2-3x slower); all kernels
-here are compiled without reference counting and with FMA contraction
-(:mod:`catomenv.physics._jit`: ``HOT``), which rounds differently from the unfused code
-at the last-ulp level. The loop is bound by scalar floating-point throughput (about 230
-flops per bonded contact); LLVM does not vectorise it (the gathers by body id and the
-possible aliasing of the arrays).
+Structure of the contact step (:func:`contact_forces`), three passes:
+
+1. :func:`law_pass`, over every row: the ordinary elastic update of a live interaction
+   (geometry, normal force, rotated and incremented shear force, bond moments, the loads
+   on both bodies), written to per-row buffers. No data-dependent control flow except the
+   strong-bond moments: a row that needs more is flagged as an *event* and left untouched;
+2. :func:`fix_up_pass`, over the events in row order: the full scalar law of one row
+   (:func:`contact_row`): a new interaction, the bond of a newly touching fixed pair,
+   erasure (-Fn > normalAdhesion), Coulomb sliding and bond breaking;
+3. :func:`body_reduction`, over the bodies: each body's contact force and torque summed
+   over its rows in row order (``Contacts.body_rows``).
+
+The three passes give bit-for-bit the numbers of a single loop that scatters each row's
+loads as it goes: every row is computed by the same scalar functions, and every sum
+(body loads, dissipations) runs in the same order.
+
+Performance notes: the law pass has no loop-carried dependency (the single loop's
+scatter into the body arrays serialised consecutive rows through memory), so consecutive
+rows overlap in the core; its only branch (strong bond or not) is as predictable as the
+scene is uniform. The constants of a pair are read from its class in the small
+:class:`catomenv.physics.groups.PairTable` (in L1), not streamed per row. The kernels are
+compiled without reference counting and with FMA contraction (:mod:`catomenv.physics._jit`:
+``HOT``), which rounds differently from unfused code at the last-ulp level; Float32 is not
+an option (the overlap R1 + R2 - |d| cancels, |w| dt ~ 1e-9 rad is below its resolution).
 """
 
 from __future__ import annotations
@@ -26,35 +42,7 @@ import numpy as np
 from numba import njit
 
 from ._jit import HOT, HOT_INLINE
-from .layout import (
-    CF_ADHN,
-    CF_ADHS,
-    CF_FN,
-    CF_FS,
-    CF_IKN,
-    CF_IKR,
-    CF_IKS,
-    CF_IKTW,
-    CF_IRS,
-    CF_KN,
-    CF_KR,
-    CF_KS,
-    CF_KTW,
-    CF_MB,
-    CF_MT,
-    CF_MU,
-    CF_NP,
-    CF_Q0,
-    CF_UN,
-    CI_ACT,
-    CI_FLAGS,
-    CI_I,
-    CI_J,
-    CI_KIND,
-    CI_PAIRKIND,
-    F_BROKEN,
-    F_LIVE,
-)
+from .layout import F_BROKEN, F_LIVE
 from .state import NO_BOND, STRONG
 
 _NO_BOND = int(NO_BOND)
@@ -96,25 +84,6 @@ def qmul(aw, ax, ay, az, bw, bx, by, bz):
     )
 
 
-@njit(**HOT)
-def init_rotations(k, i, j, quat, CF):
-    """ScGeom6D::initRotations: store conj(q1) * q2 so that delta = q1 * CF_Q0 * conj(q2)."""
-    w, x, y, z = qmul(
-        quat[i, 0],
-        -quat[i, 1],
-        -quat[i, 2],
-        -quat[i, 3],
-        quat[j, 0],
-        quat[j, 1],
-        quat[j, 2],
-        quat[j, 3],
-    )
-    CF[k, CF_Q0] = w
-    CF[k, CF_Q0 + 1] = x
-    CF[k, CF_Q0 + 2] = y
-    CF[k, CF_Q0 + 3] = z
-
-
 INL = HOT_INLINE
 ARR = HOT
 
@@ -133,41 +102,73 @@ def inverse_one_minus(x):
     return 1.0 / (1.0 - x)
 
 
-@njit(**INL)
-def rotation_vector(w, x, y, z):
-    """Eigen AngleAxis(delta) of a unit quaternion as a rotation vector angle*axis.
+#: |v|^2 of a bond's relative rotation below which the series of :func:`small_angle_factor`
+#: is used (rotation angles below 2e-3 rad); the law pass leaves larger ones to the fix-up
+SMALL_ANGLE2 = 1e-6
+#: |un| / (R1 + R2) below which :func:`alpha_series` is used; larger overlaps are events
+SMALL_OVERLAP = 1e-4
 
-    angle = 2 atan2(|v|, |w|) in [0, pi], axis = sign(w) v/|v| (Yade normalises delta
-    first; delta is a product of unit quaternions, so it is unit to rounding). For small
-    angles angle/|v| = 2 asin(|v|)/|v| = 2 (1 + s/6 + 3 s^2/40 + 5 s^3/112), s = |v|^2,
-    which keeps the hot path free of divisions and transcendental calls.
-    """
-    nv2 = x * x + y * y + z * z
-    if nv2 < 1e-6:
-        s = 2.0 + nv2 * (1.0 / 3.0 + nv2 * (0.15 + nv2 * (5.0 / 56.0)))
-    else:
-        s = large_angle_factor(nv2, w)
+
+@njit(**INL)
+def small_angle_factor(nv2):
+    """angle/|v| of a unit quaternion (w, v) with |v|^2 = nv2 < SMALL_ANGLE2:
+    2 asin(|v|)/|v| = 2 (1 + s/6 + 3 s^2/40 + 5 s^3/112), s = |v|^2 (no division, no
+    transcendental call)."""
+    return 2.0 + nv2 * (1.0 / 3.0 + nv2 * (0.15 + nv2 * (5.0 / 56.0)))
+
+
+@njit(**INL)
+def scaled_axis(w, x, y, z, s):
+    """The rotation vector angle*axis = sign(w) s v of a unit quaternion (w, v), given
+    s = angle/|v| (axis = sign(w) v/|v|: the angle in [0, pi])."""
     if w < 0.0:
         s = -s
     return s * x, s * y, s * z
 
 
 @njit(**INL)
-def bond_moments(q1w, q1x, q1y, q1z, q0w, q0x, q0y, q0z, q2w, q2x, q2y, q2z, nx, ny, nz,
-                 kr, ktw):  # fmt: skip
-    """Non-incremental bending and twist moments of a strong bond, N m.
+def rotation_vector(w, x, y, z):
+    """Eigen AngleAxis(delta) of a unit quaternion as a rotation vector angle*axis.
 
-    ScGeom6D::precomputeRotations: delta = q1 conj(q1_0) q2_0 conj(q2) = q1 Q0 conj(q2)
-    with Q0 = conj(q1_0) q2_0 stored at bonding; rotation vector rv = angle*axis;
-    twist = rv.n, bending = rv - twist n; then Law2_ScGeom6D_CohFrictPhys_CohesionMoment
-    (useIncrementalForm=False): M_twist = ktw twist n, M_bend = kr bending.
-    Returns (M_bend x, y, z, M_twist scalar along n).
+    angle = 2 atan2(|v|, |w|) in [0, pi], axis = sign(w) v/|v| (Yade normalises delta
+    first; delta is a product of unit quaternions, so it is unit to rounding); the small
+    angles use :func:`small_angle_factor`.
     """
+    nv2 = x * x + y * y + z * z
+    if nv2 < SMALL_ANGLE2:
+        s = small_angle_factor(nv2)
+    else:
+        s = large_angle_factor(nv2, w)
+    return scaled_axis(w, x, y, z, s)
+
+
+@njit(**INL)
+def relative_rotation(q1w, q1x, q1y, q1z, q0w, q0x, q0y, q0z, q2w, q2x, q2y, q2z):
+    """ScGeom6D::precomputeRotations: delta = q1 conj(q1_0) q2_0 conj(q2) = q1 Q0 conj(q2),
+    with Q0 = conj(q1_0) q2_0 stored at bonding (:func:`init_rotations`)."""
     tw, tx, ty, tz = qmul(q1w, q1x, q1y, q1z, q0w, q0x, q0y, q0z)
-    dw, dx, dy, dz = qmul(tw, tx, ty, tz, q2w, -q2x, -q2y, -q2z)
-    rx, ry, rz = rotation_vector(dw, dx, dy, dz)
+    return qmul(tw, tx, ty, tz, q2w, -q2x, -q2y, -q2z)
+
+
+@njit(**INL)
+def moments_of_rotation(rx, ry, rz, nx, ny, nz, kr, ktw):
+    """Law2_ScGeom6D_CohFrictPhys_CohesionMoment (useIncrementalForm=False) for the rotation
+    vector rv: twist = rv.n, bending = rv - twist n; M_twist = ktw twist n, M_bend = kr
+    bending. Returns (M_bend x, y, z, M_twist scalar along n), N m."""
     twist = rx * nx + ry * ny + rz * nz
     return kr * (rx - twist * nx), kr * (ry - twist * ny), kr * (rz - twist * nz), ktw * twist
+
+
+@njit(**INL)
+def bond_moments(q1w, q1x, q1y, q1z, q0w, q0x, q0y, q0z, q2w, q2x, q2y, q2z, nx, ny, nz,
+                 kr, ktw):  # fmt: skip
+    """Non-incremental bending and twist moments of a strong bond, N m:
+    :func:`relative_rotation`, :func:`rotation_vector`, :func:`moments_of_rotation`."""
+    dw, dx, dy, dz = relative_rotation(
+        q1w, q1x, q1y, q1z, q0w, q0x, q0y, q0z, q2w, q2x, q2y, q2z
+    )
+    rx, ry, rz = rotation_vector(dw, dx, dy, dz)
+    return moments_of_rotation(rx, ry, rz, nx, ny, nz, kr, ktw)
 
 
 @njit(**INL)
@@ -191,18 +192,27 @@ def rotate_shear(fx, fy, fz, px, py, pz, nx, ny, nz, wsx, wsy, wsz, dt):
 
 
 @njit(**INL)
-def shear_increment(dvx, dvy, dvz, w1x, w1y, w1z, w2x, w2y, w2z, r1, r2, un, irs, nx, ny, nz,
+def alpha_series(x):
+    """1/(1 - x) for |x| < SMALL_OVERLAP: 1 + x + x^2 + x^3 + x^4 (Horner)."""
+    return 1.0 + x * (1.0 + x * (1.0 + x * (1.0 + x)))
+
+
+@njit(**INL)
+def incident_alpha(x):
+    """avoidGranularRatcheting's alpha = (R1+R2)/(R1+R2-un) = 1/(1-x), x = un/(R1+R2)
+    (:func:`alpha_series` for the tiny overlaps)."""
+    if abs(x) < SMALL_OVERLAP:
+        return alpha_series(x)
+    return inverse_one_minus(x)
+
+
+@njit(**INL)
+def shear_increment(dvx, dvy, dvz, w1x, w1y, w1z, w2x, w2y, w2z, r1, r2, alpha, nx, ny, nz,
                     dt):  # fmt: skip
     """ScGeom::getIncidentVel (avoidGranularRatcheting) times dt, tangential part, m.
 
-    v_rel = (v2 - v1) alpha + w2 x (-R2 n) - w1 x (R1 n), alpha = (R1+R2)/(R1+R2-un),
-    written 1/(1-x) with x = un/(R1+R2) (series for the tiny overlaps).
+    v_rel = (v2 - v1) alpha + w2 x (-R2 n) - w1 x (R1 n), alpha from :func:`incident_alpha`.
     """
-    x = un * irs
-    if abs(x) < 1e-4:
-        alpha = 1.0 + x * (1.0 + x * (1.0 + x * (1.0 + x)))
-    else:
-        alpha = inverse_one_minus(x)
     # w2 x (-R2 n) - w1 x (R1 n) = -(R2 w2 + R1 w1) x n
     sx = r2 * w2x + r1 * w1x
     sy = r2 * w2y + r1 * w1y
@@ -220,51 +230,106 @@ def elastic_energy_terms(fn, fs2, mb2, mt, ikn, iks, ikr, iktw):
     return 0.5 * (fn * fn * ikn + fs2 * iks + mb2 * ikr + mt * mt * iktw)
 
 
+@njit(**INL)
+def sphere_geometry(x1, y1, z1, x2, y2, z2, r1, r2):
+    """Ig2_Sphere_Sphere_ScGeom: unit normal n (1 -> 2), distance |d| (m), overlap un (m).
+
+    Coincident centres get n = (0, 0, 1). Written with selects (no branch)."""
+    dx = x2 - x1
+    dy = y2 - y1
+    dz = z2 - z1
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    un = r1 + r2 - dist
+    apart = dist > 0.0
+    inv = 1.0 / dist
+    nx = dx * inv if apart else 0.0
+    ny = dy * inv if apart else 0.0
+    nz = dz * inv if apart else 1.0
+    return nx, ny, nz, dist, un
+
+
+@njit(**INL)
+def contact_loads(fn, fsx, fsy, fsz, nx, ny, nz, mx, my, mz, r1, r2, un):
+    """Force on body 1 and torques on bodies 1 and 2 of one interaction (N, N m).
+
+    f1 = -(Fn n + Fs) at the contact point x1 + a1 n (body 2 gets -f1 at x2 - a2 n), with
+    a1 = R1 - un/2, a2 = R2 - un/2 (Law2's applyForceAtContactPoint); the moment M acts as
+    -M on body 1 and +M on body 2: t1 = a1 n x f1 - M = -a1 n x Fs - M, t2 = -a2 n x Fs + M.
+    """
+    f1x = -(fn * nx + fsx)
+    f1y = -(fn * ny + fsy)
+    f1z = -(fn * nz + fsz)
+    a1 = r1 - 0.5 * un
+    a2 = r2 - 0.5 * un
+    cx = ny * fsz - nz * fsy
+    cy = nz * fsx - nx * fsz
+    cz = nx * fsy - ny * fsx
+    return (
+        f1x, f1y, f1z,
+        -a1 * cx - mx, -a1 * cy - my, -a1 * cz - mz,
+        -a2 * cx + mx, -a2 * cy + my, -a2 * cz + mz,
+    )  # fmt: skip
+
+
+# ---------------------------------------------------------------------- one row's state
 @njit(**ARR)
-def contact_elastic_energy(k, CF):
+def init_rotations(k, i, j, quat, C):
+    """ScGeom6D::initRotations: store conj(q1) * q2 so that delta = q1 * q0 * conj(q2)."""
+    w, x, y, z = qmul(
+        quat[i, 0],
+        -quat[i, 1],
+        -quat[i, 2],
+        -quat[i, 3],
+        quat[j, 0],
+        quat[j, 1],
+        quat[j, 2],
+        quat[j, 3],
+    )
+    C.q0[k, 0] = w
+    C.q0[k, 1] = x
+    C.q0[k, 2] = y
+    C.q0[k, 3] = z
+
+
+@njit(**ARR)
+def row_elastic_energy(k, C, P):
     """Elastic energy stored in contact row k, J (:func:`elastic_energy_terms`)."""
-    fs2 = CF[k, CF_FS] ** 2 + CF[k, CF_FS + 1] ** 2 + CF[k, CF_FS + 2] ** 2
-    mb2 = CF[k, CF_MB] ** 2 + CF[k, CF_MB + 1] ** 2 + CF[k, CF_MB + 2] ** 2
+    c = C.cls[k]
+    fs2 = C.fs[k, 0] ** 2 + C.fs[k, 1] ** 2 + C.fs[k, 2] ** 2
+    mb2 = C.mb[k, 0] ** 2 + C.mb[k, 1] ** 2 + C.mb[k, 2] ** 2
     return elastic_energy_terms(
-        CF[k, CF_FN],
-        fs2,
-        mb2,
-        CF[k, CF_MT],
-        CF[k, CF_IKN],
-        CF[k, CF_IKS],
-        CF[k, CF_IKR],
-        CF[k, CF_IKTW],
+        C.fn[k], fs2, mb2, C.mt[k], P.ikn[c], P.iks[c], P.ikr[c], P.iktw[c]
     )
 
 
 @njit(**ARR)
-def clear_contact(k, CI, CF):
+def clear_contact(k, C):
     """Erase interaction k (Yade: Law2 returns false): no force, no bond, flags cleared."""
-    CI[k, CI_FLAGS] = 0
-    CI[k, CI_KIND] = _NO_BOND
-    for c in range(CF_FS, CF_FS + 3):
-        CF[k, c] = 0.0
-    CF[k, CF_FN] = 0.0
-    for c in range(CF_MB, CF_MB + 3):
-        CF[k, c] = 0.0
-    CF[k, CF_MT] = 0.0
+    C.flags[k] = 0
+    C.kind[k] = _NO_BOND
+    for c in range(3):
+        C.fs[k, c] = 0.0
+    C.fn[k] = 0.0
+    for c in range(3):
+        C.mb[k, c] = 0.0
+    C.mt[k] = 0.0
 
 
 @njit(**ARR)
-def start_contact(k, nx, ny, nz, CI, CF):
+def start_contact(k, nx, ny, nz, C):
     """A fresh interaction: shear force zeroed, previous normal = current normal."""
-    CI[k, CI_FLAGS] = F_LIVE
-    CI[k, CI_KIND] = _NO_BOND
-    CF[k, CF_FS] = 0.0
-    CF[k, CF_FS + 1] = 0.0
-    CF[k, CF_FS + 2] = 0.0
-    CF[k, CF_NP] = nx
-    CF[k, CF_NP + 1] = ny
-    CF[k, CF_NP + 2] = nz
+    C.flags[k] = F_LIVE
+    C.kind[k] = _NO_BOND
+    C.fs[k, 0] = 0.0
+    C.fs[k, 1] = 0.0
+    C.fs[k, 2] = 0.0
+    C.normal[k, 0] = nx
+    C.normal[k, 1] = ny
+    C.normal[k, 2] = nz
 
 
 @njit(**ARR)
-def erase_contact(k, un, CI, CF):
+def erase_contact(k, un, C, P):
     """Law2 erases k (-Fn > normalAdhesion); returns the elastic energy lost, J.
 
     The springs' energy of the last step is lost (shear, moments). A bond also loses its
@@ -273,240 +338,23 @@ def erase_contact(k, un, CI, CF):
     the last step, whose force is not applied any more). An unbonded contact that
     separates gives its normal energy back to the bodies (no loss).
     """
-    ikn = CF[k, CF_IKN]
-    fn_prev = CF[k, CF_FN]
-    loss = contact_elastic_energy(k, CF) - 0.5 * fn_prev * fn_prev * ikn
-    if CI[k, CI_KIND] != _NO_BOND:
-        loss += 0.5 * fn_prev * fn_prev * ikn + 0.5 * fn_prev * (un - CF[k, CF_UN])
-    clear_contact(k, CI, CF)
-    CF[k, CF_UN] = un
+    ikn = P.ikn[C.cls[k]]
+    fn_prev = C.fn[k]
+    loss = row_elastic_energy(k, C, P) - 0.5 * fn_prev * fn_prev * ikn
+    if C.kind[k] != _NO_BOND:
+        loss += 0.5 * fn_prev * fn_prev * ikn + 0.5 * fn_prev * (un - C.un[k])
+    clear_contact(k, C)
+    C.un[k] = un
     return loss
 
 
 @njit(**ARR)
-def make_bond(k, kind, CI, CF, quat):
+def make_bond(k, kind, C, quat):
     """Make contact k cohesive with ``kind`` (Ip2 with setCohesionNow/initCohesion); a
     strong bond stores the zero of its bending/twist angles (initRotations). Fs is kept."""
-    CI[k, CI_KIND] = kind
+    C.kind[k] = kind
     if kind == _STRONG:
-        init_rotations(k, CI[k, CI_I], CI[k, CI_J], quat, CF)
-
-
-@njit(**INL)
-def sphere_geometry(x1, y1, z1, x2, y2, z2, r1, r2):
-    """Ig2_Sphere_Sphere_ScGeom: unit normal n (1 -> 2), distance |d| (m), overlap un (m)."""
-    dx = x2 - x1
-    dy = y2 - y1
-    dz = z2 - z1
-    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-    un = r1 + r2 - dist
-    if dist > 0.0:
-        inv = 1.0 / dist
-        return dx * inv, dy * inv, dz * inv, dist, un
-    return 0.0, 0.0, 1.0, dist, un
-
-
-@njit(**ARR)
-def contact_forces(nc, CI, CF, pos, vel, angvel, quat, radius, fc, tc, dt, full):
-    """Law2_ScGeom6D_CohFrictPhys_CohesionMoment::go on every row (fragile=True), J.
-
-    Per row (Yade sign conventions, see the module docstring):
-
-    * geometry (Ig2_Sphere_Sphere_ScGeom): n, un = R1 + R2 - |d|; with ``full``, a
-      non-live row becomes an interaction when un >= 0, and a newly touching pair of
-      cohering FIXED modules is bonded (Sec. 3.3);
-    * normal: Fn = kn un; the interaction is erased if -Fn > normalAdhesion (0 unbonded);
-    * shear (incremental): Fs rotated with the frame (:func:`rotate_shear`), then
-      Fs -= ks dus (:func:`shear_increment`); limit maxFs = max(0, shearAdhesion + Fn mu);
-      beyond it a bond breaks (SetBreakingState, latched as F_BROKEN) and Fs is scaled to
-      max(0, Fn mu), dissipating (Fs_trial - Fs).(Fs + Fs_prev)/2ks (Yade's plastic
-      dissipation in its trapezoidal form); then Fn < 0 is dropped;
-    * strong bonds add :func:`bond_moments`;
-    * -(Fn n + Fs) acts on body 1 at the contact point x1 + (R1 - un/2) n, the opposite on
-      body 2; the moment M acts as -M on body 1 and +M on body 2.
-
-    ``full=False`` is the bare fixed-list kernel (every row live, no bookkeeping).
-    Returns (friction dissipation J, fracture loss J, number of bonds broken).
-    """
-    fric = 0.0
-    frac = 0.0
-    nbreak = 0
-    for k in range(nc):
-        i = np.uint64(CI[k, CI_I])  # unsigned: no negative-index wraparound code
-        j = np.uint64(CI[k, CI_J])
-        r1 = radius[i]
-        r2 = radius[j]
-        nx, ny, nz, dist, un = sphere_geometry(
-            pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], r1, r2
-        )
-        if full:
-            if CI[k, CI_FLAGS] & F_LIVE == 0:
-                if un < 0.0:
-                    continue
-                start_contact(k, nx, ny, nz, CI, CF)
-            if (
-                CI[k, CI_ACT] == 0
-                and CI[k, CI_KIND] == _NO_BOND
-                and CI[k, CI_PAIRKIND] != _NO_BOND
-                and CI[k, CI_FLAGS] & F_BROKEN == 0
-            ):
-                make_bond(k, CI[k, CI_PAIRKIND], CI, CF, quat)  # fixed pair: Sec. 3.3
-        kind = CI[k, CI_KIND]
-        fn = CF[k, CF_KN] * un
-        adh_n = CF[k, CF_ADHN] if kind != _NO_BOND else 0.0
-        if -fn > adh_n:
-            if kind != _NO_BOND:
-                nbreak += 1
-            frac += erase_contact(k, un, CI, CF)
-            continue
-        w1x = angvel[i, 0]
-        w1y = angvel[i, 1]
-        w1z = angvel[i, 2]
-        w2x = angvel[j, 0]
-        w2y = angvel[j, 1]
-        w2z = angvel[j, 2]
-        fsx, fsy, fsz = rotate_shear(
-            CF[k, CF_FS],
-            CF[k, CF_FS + 1],
-            CF[k, CF_FS + 2],
-            CF[k, CF_NP],
-            CF[k, CF_NP + 1],
-            CF[k, CF_NP + 2],
-            nx,
-            ny,
-            nz,
-            w1x + w2x,
-            w1y + w2y,
-            w1z + w2z,
-            dt,
-        )
-        ux, uy, uz = shear_increment(
-            vel[j, 0] - vel[i, 0],
-            vel[j, 1] - vel[i, 1],
-            vel[j, 2] - vel[i, 2],
-            w1x,
-            w1y,
-            w1z,
-            w2x,
-            w2y,
-            w2z,
-            r1,
-            r2,
-            un,
-            CF[k, CF_IRS],
-            nx,
-            ny,
-            nz,
-            dt,
-        )
-        ks = CF[k, CF_KS]
-        px = fsx  # previous shear force, rotated into the current frame
-        py = fsy
-        pz = fsz
-        fsx -= ks * ux
-        fsy -= ks * uy
-        fsz -= ks * uz
-        mu = CF[k, CF_MU]
-        max_fs = (CF[k, CF_ADHS] if kind != _NO_BOND else 0.0) + fn * mu
-        if max_fs < 0.0:
-            max_fs = 0.0
-        fs2 = fsx * fsx + fsy * fsy + fsz * fsz
-        if fs2 > max_fs * max_fs:
-            broke = kind != _NO_BOND
-            if broke:  # SetBreakingState; the moment springs' energy is released
-                kind = _NO_BOND
-                CI[k, CI_KIND] = _NO_BOND
-                CI[k, CI_FLAGS] |= F_BROKEN
-                nbreak += 1
-                max_fs = max(0.0, fn * mu)
-                mb2 = CF[k, CF_MB] ** 2 + CF[k, CF_MB + 1] ** 2 + CF[k, CF_MB + 2] ** 2
-                frac += 0.5 * (mb2 * CF[k, CF_IKR] + CF[k, CF_MT] ** 2 * CF[k, CF_IKTW])
-                CF[k, CF_MB] = 0.0
-                CF[k, CF_MB + 1] = 0.0
-                CF[k, CF_MB + 2] = 0.0
-                CF[k, CF_MT] = 0.0
-            scale = max_fs / math.sqrt(fs2)
-            tx = fsx
-            ty = fsy
-            tz = fsz
-            fsx *= scale
-            fsy *= scale
-            fsz *= scale
-            # plastic work, trapezoidal form (Fs_trial - Fs).(Fs + Fs_prev)/2ks: Yade's
-            # (Fs_trial - Fs).Fs/ks in steady sliding, and it books the whole stored shear
-            # energy when a bond breaks and the force drops to the friction limit
-            d = (
-                0.5
-                * CF[k, CF_IKS]
-                * ((tx - fsx) * (fsx + px) + (ty - fsy) * (fsy + py) + (tz - fsz) * (fsz + pz))
-            )
-            if broke:
-                frac += d
-            else:
-                fric += d
-            if fn < 0.0:
-                frac += 0.5 * fn * fn * CF[k, CF_IKN]
-                fn = 0.0
-        CF[k, CF_FS] = fsx
-        CF[k, CF_FS + 1] = fsy
-        CF[k, CF_FS + 2] = fsz
-        CF[k, CF_NP] = nx
-        CF[k, CF_NP + 1] = ny
-        CF[k, CF_NP + 2] = nz
-        CF[k, CF_FN] = fn
-        CF[k, CF_UN] = un
-        mx = 0.0
-        my = 0.0
-        mz = 0.0
-        if kind == _STRONG:
-            mbx, mby, mbz, mt = bond_moments(
-                quat[i, 0],
-                quat[i, 1],
-                quat[i, 2],
-                quat[i, 3],
-                CF[k, CF_Q0],
-                CF[k, CF_Q0 + 1],
-                CF[k, CF_Q0 + 2],
-                CF[k, CF_Q0 + 3],
-                quat[j, 0],
-                quat[j, 1],
-                quat[j, 2],
-                quat[j, 3],
-                nx,
-                ny,
-                nz,
-                CF[k, CF_KR],
-                CF[k, CF_KTW],
-            )
-            CF[k, CF_MB] = mbx
-            CF[k, CF_MB + 1] = mby
-            CF[k, CF_MB + 2] = mbz
-            CF[k, CF_MT] = mt
-            mx = mbx + mt * nx
-            my = mby + mt * ny
-            mz = mbz + mt * nz
-        # force on body 1: f1 = -(Fn n + Fs); torques a1 n x f1 = -a1 n x Fs, -a2 n x Fs
-        f1x = -(fn * nx + fsx)
-        f1y = -(fn * ny + fsy)
-        f1z = -(fn * nz + fsz)
-        a1 = r1 - 0.5 * un
-        a2 = r2 - 0.5 * un
-        cx = ny * fsz - nz * fsy
-        cy = nz * fsx - nx * fsz
-        cz = nx * fsy - ny * fsx
-        fc[i, 0] += f1x
-        fc[i, 1] += f1y
-        fc[i, 2] += f1z
-        fc[j, 0] -= f1x
-        fc[j, 1] -= f1y
-        fc[j, 2] -= f1z
-        tc[i, 0] += -a1 * cx - mx
-        tc[i, 1] += -a1 * cy - my
-        tc[i, 2] += -a1 * cz - mz
-        tc[j, 0] += -a2 * cx + mx
-        tc[j, 1] += -a2 * cy + my
-        tc[j, 2] += -a2 * cz + mz
-    return fric, frac, nbreak
+        init_rotations(k, C.ids[k, 0], C.ids[k, 1], quat, C)
 
 
 @njit(**ARR)
@@ -515,3 +363,346 @@ def pair_geometry(i, j, pos, radius):
     return sphere_geometry(
         pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], radius[i], radius[j]
     )
+
+
+@njit(**INL)
+def needs_fixed_bond(flags, kind, pair_kind, has_active):
+    """A live pair of cohering FIXED modules that is not bonded yet (and whose cohesion was
+    not broken by strength) gets the table's bond when it touches (Sec. 3.3)."""
+    return (
+        (has_active == 0)
+        & (kind == _NO_BOND)
+        & (pair_kind != _NO_BOND)
+        & (flags & F_BROKEN == 0)
+    )
+
+
+@njit(**INL)
+def store_loads(k, S, f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z):
+    """Write row k's loads (:func:`contact_loads`) to the per-row buffers of ``S``."""
+    S.force_i[k, 0] = f1x
+    S.force_i[k, 1] = f1y
+    S.force_i[k, 2] = f1z
+    S.torque_i[k, 0] = t1x
+    S.torque_i[k, 1] = t1y
+    S.torque_i[k, 2] = t1z
+    S.torque_j[k, 0] = t2x
+    S.torque_j[k, 1] = t2y
+    S.torque_j[k, 2] = t2z
+
+
+# ---------------------------------------------------------------------- the three passes
+@njit(**ARR)
+def contact_row(k, C, P, B, S, dt, fric, frac, nbreak):
+    """Law2_ScGeom6D_CohFrictPhys_CohesionMoment::go on row k, every case (fragile=True).
+
+    * geometry (Ig2_Sphere_Sphere_ScGeom): n, un = R1 + R2 - |d|; a non-live row becomes
+      an interaction when un >= 0, and a newly touching pair of cohering FIXED modules is
+      bonded (:func:`needs_fixed_bond`);
+    * normal: Fn = kn un; the interaction is erased if -Fn > normalAdhesion (0 unbonded);
+    * shear (incremental): Fs rotated with the frame (:func:`rotate_shear`), then
+      Fs -= ks dus (:func:`shear_increment`); limit maxFs = max(0, shearAdhesion + Fn mu);
+      beyond it a bond breaks (SetBreakingState, latched as F_BROKEN) and Fs is scaled to
+      max(0, Fn mu), dissipating (Fs_trial - Fs).(Fs + Fs_prev)/2ks (Yade's plastic
+      dissipation in its trapezoidal form); then Fn < 0 is dropped;
+    * strong bonds add :func:`bond_moments`; the loads go to ``S`` (:func:`contact_loads`).
+
+    Takes and returns the running (friction dissipation J, fracture loss J, bonds broken)
+    so that the sums keep the row order.
+    """
+    i = np.uint64(C.ids[k, 0])  # unsigned: no negative-index wraparound code
+    j = np.uint64(C.ids[k, 1])
+    c = np.uint64(C.cls[k])
+    r1 = B.radius[i]
+    r2 = B.radius[j]
+    pos = B.pos
+    nx, ny, nz, dist, un = sphere_geometry(
+        pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], r1, r2
+    )
+    if C.flags[k] & F_LIVE == 0:
+        if un < 0.0:
+            store_loads(k, S, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            return fric, frac, nbreak
+        start_contact(k, nx, ny, nz, C)
+    if needs_fixed_bond(C.flags[k], C.kind[k], C.pair_kind[k], C.has_active[k]):
+        make_bond(k, C.pair_kind[k], C, B.quat)  # fixed pair: Sec. 3.3
+    kind = C.kind[k]
+    fn = P.kn[c] * un
+    adh_n = P.adhn[c] if kind != _NO_BOND else 0.0
+    if -fn > adh_n:
+        if kind != _NO_BOND:
+            nbreak += 1
+        frac += erase_contact(k, un, C, P)
+        store_loads(k, S, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        return fric, frac, nbreak
+    w1x = B.angvel[i, 0]
+    w1y = B.angvel[i, 1]
+    w1z = B.angvel[i, 2]
+    w2x = B.angvel[j, 0]
+    w2y = B.angvel[j, 1]
+    w2z = B.angvel[j, 2]
+    fsx, fsy, fsz = rotate_shear(
+        C.fs[k, 0], C.fs[k, 1], C.fs[k, 2], C.normal[k, 0], C.normal[k, 1], C.normal[k, 2],
+        nx, ny, nz, w1x + w2x, w1y + w2y, w1z + w2z, dt,
+    )  # fmt: skip
+    vel = B.vel
+    alpha = incident_alpha(un * P.irs[c])
+    ux, uy, uz = shear_increment(
+        vel[j, 0] - vel[i, 0], vel[j, 1] - vel[i, 1], vel[j, 2] - vel[i, 2],
+        w1x, w1y, w1z, w2x, w2y, w2z, r1, r2, alpha, nx, ny, nz, dt,
+    )  # fmt: skip
+    ks = P.ks[c]
+    px = fsx  # previous shear force, rotated into the current frame
+    py = fsy
+    pz = fsz
+    fsx -= ks * ux
+    fsy -= ks * uy
+    fsz -= ks * uz
+    mu = P.mu[c]
+    max_fs = (P.adhs[c] if kind != _NO_BOND else 0.0) + fn * mu
+    if max_fs < 0.0:
+        max_fs = 0.0
+    fs2 = fsx * fsx + fsy * fsy + fsz * fsz
+    if fs2 > max_fs * max_fs:
+        broke = kind != _NO_BOND
+        if broke:  # SetBreakingState; the moment springs' energy is released
+            kind = _NO_BOND
+            C.kind[k] = _NO_BOND
+            C.flags[k] |= F_BROKEN
+            nbreak += 1
+            max_fs = max(0.0, fn * mu)
+            mb2 = C.mb[k, 0] ** 2 + C.mb[k, 1] ** 2 + C.mb[k, 2] ** 2
+            frac += 0.5 * (mb2 * P.ikr[c] + C.mt[k] ** 2 * P.iktw[c])
+            C.mb[k, 0] = 0.0
+            C.mb[k, 1] = 0.0
+            C.mb[k, 2] = 0.0
+            C.mt[k] = 0.0
+        scale = max_fs / math.sqrt(fs2)
+        tx = fsx
+        ty = fsy
+        tz = fsz
+        fsx *= scale
+        fsy *= scale
+        fsz *= scale
+        # plastic work, trapezoidal form (Fs_trial - Fs).(Fs + Fs_prev)/2ks: Yade's
+        # (Fs_trial - Fs).Fs/ks in steady sliding, and it books the whole stored shear
+        # energy when a bond breaks and the force drops to the friction limit
+        d = (
+            0.5
+            * P.iks[c]
+            * ((tx - fsx) * (fsx + px) + (ty - fsy) * (fsy + py) + (tz - fsz) * (fsz + pz))
+        )
+        if broke:
+            frac += d
+        else:
+            fric += d
+        if fn < 0.0:
+            frac += 0.5 * fn * fn * P.ikn[c]
+            fn = 0.0
+    C.fs[k, 0] = fsx
+    C.fs[k, 1] = fsy
+    C.fs[k, 2] = fsz
+    C.normal[k, 0] = nx
+    C.normal[k, 1] = ny
+    C.normal[k, 2] = nz
+    C.fn[k] = fn
+    C.un[k] = un
+    mx = 0.0
+    my = 0.0
+    mz = 0.0
+    if kind == _STRONG:
+        quat = B.quat
+        mbx, mby, mbz, mt = bond_moments(
+            quat[i, 0], quat[i, 1], quat[i, 2], quat[i, 3],
+            C.q0[k, 0], C.q0[k, 1], C.q0[k, 2], C.q0[k, 3],
+            quat[j, 0], quat[j, 1], quat[j, 2], quat[j, 3],
+            nx, ny, nz, P.kr[c], P.ktw[c],
+        )  # fmt: skip
+        C.mb[k, 0] = mbx
+        C.mb[k, 1] = mby
+        C.mb[k, 2] = mbz
+        C.mt[k] = mt
+        mx = mbx + mt * nx
+        my = mby + mt * ny
+        mz = mbz + mt * nz
+    f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z = contact_loads(
+        fn, fsx, fsy, fsz, nx, ny, nz, mx, my, mz, r1, r2, un
+    )
+    store_loads(k, S, f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z)
+    return fric, frac, nbreak
+
+
+@njit(**ARR)
+def law_pass(C, P, B, S, dt):
+    """The ordinary update of every row, with no data-dependent branch but one; returns
+    the number of events (rows left to :func:`fix_up_pass`, listed in ``S.events``).
+
+    For a live row the same scalar functions as :func:`contact_row` compute, in the same
+    order, Fn = kn un, the rotated and incremented Fs, the bond moments of a strong bond
+    and the loads (:func:`contact_loads`). The row is an *event*, and nothing of it is
+    written, when it needs any other branch of the law: a non-live row with un >= 0 (a
+    new interaction), a fixed pair to bond (:func:`needs_fixed_bond`), -Fn >
+    normalAdhesion (erasure), |Fs| > maxFs (sliding or breaking). A non-live row with
+    un < 0 loads nothing. State and loads are written through selects, so the loop body
+    is straight-line code apart from the strong-bond moments.
+    """
+    n_ev = 0
+    pos = B.pos
+    vel = B.vel
+    angvel = B.angvel
+    for k in range(C.n):
+        i = np.uint64(C.ids[k, 0])
+        j = np.uint64(C.ids[k, 1])
+        c = np.uint64(C.cls[k])
+        r1 = B.radius[i]
+        r2 = B.radius[j]
+        nx, ny, nz, dist, un = sphere_geometry(
+            pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], r1, r2
+        )
+        flags = C.flags[k]
+        kind = C.kind[k]
+        live = flags & F_LIVE != 0
+        dead = flags & F_LIVE == 0
+        bonded = kind != _NO_BOND
+        fn = P.kn[c] * un
+        adh_n = P.adhn[c] if bonded else 0.0
+        w1x = angvel[i, 0]
+        w1y = angvel[i, 1]
+        w1z = angvel[i, 2]
+        w2x = angvel[j, 0]
+        w2y = angvel[j, 1]
+        w2z = angvel[j, 2]
+        ofx = C.fs[k, 0]
+        ofy = C.fs[k, 1]
+        ofz = C.fs[k, 2]
+        onx = C.normal[k, 0]
+        ony = C.normal[k, 1]
+        onz = C.normal[k, 2]
+        fsx, fsy, fsz = rotate_shear(
+            ofx, ofy, ofz, onx, ony, onz, nx, ny, nz, w1x + w2x, w1y + w2y, w1z + w2z, dt
+        )
+        x = un * P.irs[c]
+        ux, uy, uz = shear_increment(
+            vel[j, 0] - vel[i, 0], vel[j, 1] - vel[i, 1], vel[j, 2] - vel[i, 2],
+            w1x, w1y, w1z, w2x, w2y, w2z, r1, r2, alpha_series(x), nx, ny, nz, dt,
+        )  # fmt: skip
+        ks = P.ks[c]
+        fsx -= ks * ux
+        fsy -= ks * uy
+        fsz -= ks * uz
+        max_fs = (P.adhs[c] if bonded else 0.0) + fn * P.mu[c]
+        if max_fs < 0.0:
+            max_fs = 0.0
+        fs2 = fsx * fsx + fsy * fsy + fsz * fsz
+        strong = kind == _STRONG
+        mbx = 0.0
+        mby = 0.0
+        mbz = 0.0
+        mt = 0.0
+        large = False
+        if strong:
+            q = B.quat
+            dw, dx, dy, dz = relative_rotation(
+                q[i, 0], q[i, 1], q[i, 2], q[i, 3],
+                C.q0[k, 0], C.q0[k, 1], C.q0[k, 2], C.q0[k, 3],
+                q[j, 0], q[j, 1], q[j, 2], q[j, 3],
+            )  # fmt: skip
+            nv2 = dx * dx + dy * dy + dz * dz
+            rx, ry, rz = scaled_axis(dw, dx, dy, dz, small_angle_factor(nv2))
+            mbx, mby, mbz, mt = moments_of_rotation(rx, ry, rz, nx, ny, nz, P.kr[c], P.ktw[c])
+            large = nv2 >= SMALL_ANGLE2
+        special = (
+            (-fn > adh_n)
+            | (fs2 > max_fs * max_fs)
+            | needs_fixed_bond(flags, kind, C.pair_kind[k], C.has_active[k])
+            | (abs(x) >= SMALL_OVERLAP)
+            | large
+        )
+        event = (live & special) | (dead & (un >= 0.0))
+        keep = live & (not special)  # write the ordinary update
+        C.fs[k, 0] = fsx if keep else ofx
+        C.fs[k, 1] = fsy if keep else ofy
+        C.fs[k, 2] = fsz if keep else ofz
+        C.normal[k, 0] = nx if keep else onx
+        C.normal[k, 1] = ny if keep else ony
+        C.normal[k, 2] = nz if keep else onz
+        C.fn[k] = fn if keep else C.fn[k]
+        C.un[k] = un if keep else C.un[k]
+        if strong & keep:
+            C.mb[k, 0] = mbx
+            C.mb[k, 1] = mby
+            C.mb[k, 2] = mbz
+            C.mt[k] = mt
+        mx = mbx + mt * nx
+        my = mby + mt * ny
+        mz = mbz + mt * nz
+        f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z = contact_loads(
+            fn, fsx, fsy, fsz, nx, ny, nz, mx, my, mz, r1, r2, un
+        )
+        if not keep:  # a select: a non-live row loads nothing, an event is redone
+            f1x = f1y = f1z = t1x = t1y = t1z = t2x = t2y = t2z = 0.0
+        store_loads(k, S, f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z)
+        S.events[n_ev] = k
+        n_ev += 1 if event else 0
+    return n_ev
+
+
+@njit(**ARR)
+def fix_up_pass(n_ev, C, P, B, S, dt):
+    """:func:`contact_row` on the rows the law pass listed, in row order. Returns
+    (friction dissipation J, fracture loss J, number of bonds broken)."""
+    fric = 0.0
+    frac = 0.0
+    nbreak = 0
+    for e in range(n_ev):
+        fric, frac, nbreak = contact_row(S.events[e], C, P, B, S, dt, fric, frac, nbreak)
+    return fric, frac, nbreak
+
+
+@njit(**ARR)
+def body_reduction(C, S, B):
+    """Contact force and torque on every body: the sum of its rows' loads in row order
+    (``Contacts.body_rows``), body j of a row getting -force_i and torque_j."""
+    fc = B.contact_force
+    tc = B.contact_torque
+    for b in range(fc.shape[0]):
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        tx = 0.0
+        ty = 0.0
+        tz = 0.0
+        for e in range(C.body_start[b], C.body_start[b + 1]):
+            r = C.body_rows[e]
+            k = np.uint64(r >> 1)
+            if r & 1 == 0:
+                fx += S.force_i[k, 0]
+                fy += S.force_i[k, 1]
+                fz += S.force_i[k, 2]
+                tx += S.torque_i[k, 0]
+                ty += S.torque_i[k, 1]
+                tz += S.torque_i[k, 2]
+            else:
+                fx -= S.force_i[k, 0]
+                fy -= S.force_i[k, 1]
+                fz -= S.force_i[k, 2]
+                tx += S.torque_j[k, 0]
+                ty += S.torque_j[k, 1]
+                tz += S.torque_j[k, 2]
+        fc[b, 0] = fx
+        fc[b, 1] = fy
+        fc[b, 2] = fz
+        tc[b, 0] = tx
+        tc[b, 1] = ty
+        tc[b, 2] = tz
+
+
+@njit(**ARR)
+def contact_forces(C, P, B, S, dt):
+    """Law2_ScGeom6D_CohFrictPhys_CohesionMoment::go on every row, then the body loads:
+    :func:`law_pass`, :func:`fix_up_pass`, :func:`body_reduction` (module docstring).
+    Returns (friction dissipation J, fracture loss J, number of bonds broken)."""
+    n_ev = law_pass(C, P, B, S, dt)
+    fric, frac, nbreak = fix_up_pass(n_ev, C, P, B, S, dt)
+    body_reduction(C, S, B)
+    return fric, frac, nbreak

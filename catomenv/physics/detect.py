@@ -6,6 +6,11 @@ candidates with the old rows so that the state of live interactions (shear force
 initial rotations, broken flag) survives; live rows that fell out of range are kept,
 never dropped. Rebuilds are triggered by the integrator when some body moved more than
 skin/2 since the last build (see :func:`catomenv.physics.integrate.integrate`).
+
+A rebuild also makes the per-body row lists of the force reduction
+(:func:`body_row_index`) and the list of rows with an active module, and gives each new
+row its pair class (the constants of :class:`catomenv.physics.groups.PairTable`, shared by
+all rows with bit-identical constants).
 """
 
 from __future__ import annotations
@@ -13,33 +18,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.typed import Dict
 
 from .contact import pair_stiffness
-from .layout import (
-    CF_ADHN,
-    CF_ADHS,
-    CF_IKN,
-    CF_IKR,
-    CF_IKS,
-    CF_IKTW,
-    CF_IRS,
-    CF_KN,
-    CF_KR,
-    CF_KS,
-    CF_KTW,
-    CF_MU,
-    CF_Q0,
-    CI_ACT,
-    CI_FLAGS,
-    CI_I,
-    CI_J,
-    CI_KIND,
-    CI_PAIRKIND,
-    F_LIVE,
-    NCF,
-    NCI,
-)
+from .groups import Contacts, PairTable
+from .layout import F_LIVE
 from .state import ACTIVE, NO_BOND
 
 _ACTIVE = int(ACTIVE)
@@ -155,63 +139,219 @@ def candidate_pairs(pos, radius, skin):
     return pi, pj, cnt
 
 
+#: number of constants of a pair class (the fields of PairTable after ``n``)
+NPAIR = 12
+#: key type of the pair-class index: the bit patterns of the NPAIR constants
+PAIR_KEY = types.UniTuple(types.int64, NPAIR)
+
+
+def new_pair_index():
+    """An empty pair-class index (typed dict: constants' bit patterns -> class id)."""
+    return Dict.empty(key_type=PAIR_KEY, value_type=types.int64)
+
+
 @njit(cache=True, error_model="numpy")
-def init_pair_row(
-    k,
-    i,
-    j,
-    CI,
-    CF,
-    role,
-    material,
-    radius,
-    young,
-    ks_ratio,
-    friction,
-    bond_tab,
-    cn_tab,
-    cs_tab,
-    alpha_kr,
-    alpha_ktw,
-):
-    """Fill a fresh row: ids, pair bond kind from the MaterialTable, stiffnesses
-    (:func:`pair_stiffness`) and the adhesions Cn min(R1,R2)^2, Cs min(R1,R2)^2 (N)."""
-    CI[k, CI_I] = i
-    CI[k, CI_J] = j
-    CI[k, CI_FLAGS] = 0
-    CI[k, CI_KIND] = _NO_BOND
-    ma = material[i]
-    mb = material[j]
-    CI[k, CI_PAIRKIND] = bond_tab[ma, mb]
-    CI[k, CI_ACT] = 1 if (role[i] == _ACTIVE or role[j] == _ACTIVE) else 0
-    for c in range(NCF):
-        CF[k, c] = 0.0
-    CF[k, CF_Q0] = 1.0
+def pair_constants(i, j, M, radius, out):
+    """The contact constants of bodies i and j, in the PairTable field order, into out
+    (NPAIR,): stiffnesses (:func:`pair_stiffness`), mu, the adhesions Cn min(R1,R2)^2,
+    Cs min(R1,R2)^2 (N), inverse stiffnesses (0 for a zero stiffness), 1/(R1 + R2)."""
+    ma = M.material[i]
+    mb = M.material[j]
     kn, ks, kr, ktw, mu = pair_stiffness(
         radius[i],
-        young[i],
-        ks_ratio[i],
-        friction[i],
+        M.young[i],
+        M.ks_ratio[i],
+        M.friction[i],
         radius[j],
-        young[j],
-        ks_ratio[j],
-        friction[j],
-        alpha_kr,
-        alpha_ktw,
+        M.young[j],
+        M.ks_ratio[j],
+        M.friction[j],
+        M.alpha_kr,
+        M.alpha_ktw,
     )
-    CF[k, CF_KN] = kn
-    CF[k, CF_KS] = ks
-    CF[k, CF_KR] = kr
-    CF[k, CF_KTW] = ktw
-    CF[k, CF_MU] = mu
-    CF[k, CF_IKN] = 1.0 / kn if kn > 0.0 else 0.0
-    CF[k, CF_IKS] = 1.0 / ks if ks > 0.0 else 0.0
-    CF[k, CF_IKR] = 1.0 / kr if kr > 0.0 else 0.0
-    CF[k, CF_IKTW] = 1.0 / ktw if ktw > 0.0 else 0.0
-    CF[k, CF_IRS] = 1.0 / (radius[i] + radius[j])
     rmin2 = min(radius[i], radius[j]) ** 2
-    CF[k, CF_ADHN] = cn_tab[ma, mb] * rmin2
-    CF[k, CF_ADHS] = cs_tab[ma, mb] * rmin2
+    out[0] = kn
+    out[1] = ks
+    out[2] = kr
+    out[3] = ktw
+    out[4] = mu
+    out[5] = M.normal_strength[ma, mb] * rmin2
+    out[6] = M.shear_strength[ma, mb] * rmin2
+    out[7] = 1.0 / kn if kn > 0.0 else 0.0
+    out[8] = 1.0 / ks if ks > 0.0 else 0.0
+    out[9] = 1.0 / kr if kr > 0.0 else 0.0
+    out[10] = 1.0 / ktw if ktw > 0.0 else 0.0
+    out[11] = 1.0 / (radius[i] + radius[j])
+
+
+@njit(cache=True, error_model="numpy")
+def pair_class(vals, table, count, index):
+    """Class id of the constants ``vals`` (NPAIR,): found in ``index`` by their bit
+    patterns, or appended to ``table`` (rows 0..count-1 in use, grown by doubling).
+    Returns (class id, table, count)."""
+    b = vals.view(np.int64)
+    key = (b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8], b[9], b[10], b[11])
+    c = index.get(key, -1)
+    if c >= 0:
+        return c, table, count
+    if count == table.shape[0]:
+        grown = np.empty((2 * count + 1, NPAIR))
+        grown[:count] = table[:count]
+        table = grown
+    table[count] = vals
+    index[key] = count
+    return count, table, count + 1
+
+
+@njit(cache=True, error_model="numpy")
+def pair_table(table, count):
+    """A PairTable of the first ``count`` rows of ``table`` (NPAIR columns)."""
+    t = table[:count]
+    return PairTable(
+        count,
+        t[:, 0].copy(),
+        t[:, 1].copy(),
+        t[:, 2].copy(),
+        t[:, 3].copy(),
+        t[:, 4].copy(),
+        t[:, 5].copy(),
+        t[:, 6].copy(),
+        t[:, 7].copy(),
+        t[:, 8].copy(),
+        t[:, 9].copy(),
+        t[:, 10].copy(),
+        t[:, 11].copy(),
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def table_of(P):
+    """The (max(P.n, 1), NPAIR) array of a PairTable's constants (inverse of pair_table)."""
+    t = np.zeros((max(P.n, 1), NPAIR))
+    for c in range(P.n):
+        t[c, 0] = P.kn[c]
+        t[c, 1] = P.ks[c]
+        t[c, 2] = P.kr[c]
+        t[c, 3] = P.ktw[c]
+        t[c, 4] = P.mu[c]
+        t[c, 5] = P.adhn[c]
+        t[c, 6] = P.adhs[c]
+        t[c, 7] = P.ikn[c]
+        t[c, 8] = P.iks[c]
+        t[c, 9] = P.ikr[c]
+        t[c, 10] = P.iktw[c]
+        t[c, 11] = P.irs[c]
+    return t
+
+
+@njit(cache=True, error_model="numpy")
+def init_pair_row(k, i, j, cls, C, role, M):
+    """Fill a fresh row: ids, pair class, the bond kind the MaterialTable allows, whether
+    an active module takes part; no interaction yet (zero state, identity rotation)."""
+    C.ids[k, 0] = i
+    C.ids[k, 1] = j
+    C.cls[k] = cls
+    C.flags[k] = 0
+    C.kind[k] = _NO_BOND
+    C.pair_kind[k] = M.bond[M.material[i], M.material[j]]
+    C.has_active[k] = 1 if (role[i] == _ACTIVE or role[j] == _ACTIVE) else 0
+    for c in range(3):
+        C.fs[k, c] = 0.0
+        C.normal[k, c] = 0.0
+        C.mb[k, c] = 0.0
+    C.fn[k] = 0.0
+    C.un[k] = 0.0
+    C.mt[k] = 0.0
+    C.q0[k, 0] = 1.0
+    C.q0[k, 1] = 0.0
+    C.q0[k, 2] = 0.0
+    C.q0[k, 3] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def copy_row(a, old, k, C):
+    """Row a of ``old`` into row k of ``C`` (a surviving interaction keeps its state)."""
+    C.ids[k, 0] = old.ids[a, 0]
+    C.ids[k, 1] = old.ids[a, 1]
+    C.cls[k] = old.cls[a]
+    C.flags[k] = old.flags[a]
+    C.kind[k] = old.kind[a]
+    C.pair_kind[k] = old.pair_kind[a]
+    C.has_active[k] = old.has_active[a]
+    for c in range(3):
+        C.fs[k, c] = old.fs[a, c]
+        C.normal[k, c] = old.normal[a, c]
+        C.mb[k, c] = old.mb[a, c]
+    C.fn[k] = old.fn[a]
+    C.un[k] = old.un[a]
+    C.mt[k] = old.mt[a]
+    for c in range(4):
+        C.q0[k, c] = old.q0[a, c]
+
+
+@njit(cache=True, error_model="numpy")
+def empty_contacts(cap, n_bodies):
+    """Contacts with ``cap`` rows allocated and none in use."""
+    cap = max(cap, 1)
+    return Contacts(
+        0,
+        np.zeros((cap, 2), dtype=np.int32),
+        np.zeros(cap, dtype=np.int32),
+        np.zeros(cap, dtype=np.int8),
+        np.zeros(cap, dtype=np.int8),
+        np.zeros(cap, dtype=np.int8),
+        np.zeros(cap, dtype=np.int8),
+        np.zeros((cap, 3)),
+        np.zeros((cap, 3)),
+        np.zeros(cap),
+        np.zeros(cap),
+        np.zeros((cap, 4)),
+        np.zeros((cap, 3)),
+        np.zeros(cap),
+        np.zeros(1, dtype=np.int64),
+        0,
+        np.zeros(n_bodies + 1, dtype=np.int64),
+        np.zeros(1, dtype=np.int32),
+        np.zeros((n_bodies, 3)),
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def body_row_index(ids, nc, n_bodies):
+    """Per-body row lists (CSR): (start (N+1,), rows (2 nc,)); the rows of body b are
+    rows[start[b]:start[b+1]], ascending, each entry 2 k + side (0: b is i, 1: b is j)."""
+    start = np.zeros(n_bodies + 1, dtype=np.int64)
+    for k in range(nc):
+        start[ids[k, 0] + 1] += 1
+        start[ids[k, 1] + 1] += 1
+    for b in range(n_bodies):
+        start[b + 1] += start[b]
+    fill = start[:-1].copy()
+    rows = np.empty(max(2 * nc, 1), dtype=np.int32)
+    for k in range(nc):
+        i = ids[k, 0]
+        j = ids[k, 1]
+        rows[fill[i]] = 2 * k
+        fill[i] += 1
+        rows[fill[j]] = 2 * k + 1
+        fill[j] += 1
+    return start, rows
+
+
+@njit(cache=True, error_model="numpy")
+def active_rows(has_active, nc):
+    """The rows with an active module (at least one entry allocated), and their number."""
+    n_act = 0
+    for k in range(nc):
+        if has_active[k]:
+            n_act += 1
+    act = np.empty(max(n_act, 1), dtype=np.int64)
+    n_act = 0
+    for k in range(nc):
+        if has_active[k]:
+            act[n_act] = k
+            n_act += 1
+    return act, n_act
 
 
 @njit(cache=True, error_model="numpy")
@@ -232,46 +372,35 @@ def drop_kinematic_pairs(pi, pj, cnt, dynamic, role):
 
 
 @njit(cache=True, error_model="numpy")
-def rebuild(
-    pos,
-    radius,
-    skin,
-    CI_old,
-    CF_old,
-    nc_old,
-    role,
-    material,
-    young,
-    ks_ratio,
-    friction,
-    bond_tab,
-    cn_tab,
-    cs_tab,
-    alpha_kr,
-    alpha_ktw,
-    min_capacity,
-    dynamic,
-    skip_kinematic,
-):
-    """New contact arrays from the candidate pairs merged with the old rows.
+def rebuild(B, M, old, P, index, min_capacity):
+    """New Contacts and PairTable from the candidate pairs merged with the old rows.
+
+    ``B`` the BodyState (positions, radii, roles, dynamic flags), ``M`` the ContactModel
+    (materials, skin, what new rows are made of), ``old`` the current Contacts, ``P`` the
+    PairTable its rows refer to, ``index`` the pair-class index of ``P`` (updated in place),
+    ``min_capacity`` the smallest row capacity to allocate.
 
     Both lists are sorted by (i, j); a pair present in both keeps its old row; old LIVE
-    rows absent from the candidates are kept too. With ``skip_kinematic``, candidate pairs
-    of two kinematic FIXED bodies get no row (:func:`drop_kinematic_pairs`). Returns (CI,
-    CF, n_contacts, act, n_act) where ``act`` lists the rows with an active body (for the
-    index rule).
+    rows absent from the candidates are kept too. With ``M.skip_kinematic``, candidate
+    pairs of two kinematic FIXED bodies get no row (:func:`drop_kinematic_pairs`). New
+    rows get the class of their constants (:func:`pair_constants`, :func:`pair_class`);
+    classes are never renumbered, so old rows keep theirs. Returns (Contacts, PairTable).
     """
+    pos = B.pos
+    radius = B.radius
     n = pos.shape[0]
-    pi, pj, cnt = candidate_pairs(pos, radius, skin)
-    if skip_kinematic:
-        cnt = drop_kinematic_pairs(pi, pj, cnt, dynamic, role)
+    pi, pj, cnt = candidate_pairs(pos, radius, M.skin)
+    if M.skip_kinematic:
+        cnt = drop_kinematic_pairs(pi, pj, cnt, B.dynamic, B.role)
+    nc_old = old.n
+    oi = old.ids
     # count the merged size
     total = 0
     a = 0
     b = 0
     while a < cnt or b < nc_old:
         ka = pi[a] * n + pj[a] if a < cnt else 1 << 62
-        kb = CI_old[b, CI_I] * n + CI_old[b, CI_J] if b < nc_old else 1 << 62
+        kb = np.int64(oi[b, 0]) * n + oi[b, 1] if b < nc_old else 1 << 62
         if ka == kb:
             total += 1
             a += 1
@@ -280,56 +409,37 @@ def rebuild(
             total += 1
             a += 1
         else:
-            if CI_old[b, CI_FLAGS] & F_LIVE:
+            if old.flags[b] & F_LIVE:
                 total += 1
             b += 1
-    cap = max(total, min_capacity, 1)
-    CI = np.zeros((cap, NCI), dtype=np.int64)
-    CF = np.zeros((cap, NCF), dtype=np.float64)
+    C = empty_contacts(max(total, min_capacity, 1), n)
+    table = table_of(P)
+    count = P.n
+    vals = np.empty(NPAIR)
     k = 0
     a = 0
     b = 0
     while a < cnt or b < nc_old:
         ka = pi[a] * n + pj[a] if a < cnt else 1 << 62
-        kb = CI_old[b, CI_I] * n + CI_old[b, CI_J] if b < nc_old else 1 << 62
-        if ka == kb or (ka > kb and CI_old[b, CI_FLAGS] & F_LIVE):
-            CI[k, :] = CI_old[b, :]
-            CF[k, :] = CF_old[b, :]
+        kb = np.int64(oi[b, 0]) * n + oi[b, 1] if b < nc_old else 1 << 62
+        if ka == kb or (ka > kb and old.flags[b] & F_LIVE):
+            copy_row(b, old, k, C)
             k += 1
             b += 1
             if ka == kb:
                 a += 1
         elif ka < kb:
-            init_pair_row(
-                k,
-                pi[a],
-                pj[a],
-                CI,
-                CF,
-                role,
-                material,
-                radius,
-                young,
-                ks_ratio,
-                friction,
-                bond_tab,
-                cn_tab,
-                cs_tab,
-                alpha_kr,
-                alpha_ktw,
-            )
+            pair_constants(pi[a], pj[a], M, radius, vals)
+            cls, table, count = pair_class(vals, table, count, index)
+            init_pair_row(k, pi[a], pj[a], cls, C, B.role, M)
             k += 1
             a += 1
         else:
             b += 1
-    n_act = 0
-    for c in range(k):
-        if CI[c, CI_ACT]:
-            n_act += 1
-    act = np.empty(max(n_act, 1), dtype=np.int64)
-    n_act = 0
-    for c in range(k):
-        if CI[c, CI_ACT]:
-            act[n_act] = c
-            n_act += 1
-    return CI, CF, k, act, n_act
+    act, n_act = active_rows(C.has_active, k)
+    start, rows = body_row_index(C.ids, k, n)
+    C = Contacts(
+        k, C.ids, C.cls, C.flags, C.kind, C.pair_kind, C.has_active, C.fs, C.normal, C.fn,
+        C.un, C.q0, C.mb, C.mt, act, n_act, start, rows, pos.copy(),
+    )  # fmt: skip
+    return C, pair_table(table, count)

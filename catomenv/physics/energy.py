@@ -5,7 +5,8 @@ balance = K + U + D_friction + D_damping + D_fracture - W_torque - W_external
 K_n = 1/2 sum m v_{n-1/2} . v_{n+1/2} + 1/2 sum I w_{n-1/2} . w_{n+1/2} over dynamic bodies
 (the kinetic energy that the leapfrog scheme conserves exactly with trapezoidal works, see
 :mod:`catomenv.physics.integrate`); U = sum over contacts of Fn^2/2kn + |Fs|^2/2ks +
-|Mb|^2/2kr + Mt^2/2ktw (the springs of Yade's CohFrictPhys, as Yade's elastic energy).
+|Mb|^2/2kr + Mt^2/2ktw (the springs of Yade's CohFrictPhys, as Yade's elastic energy),
+written once, in :func:`catomenv.physics.contact.elastic_energy_terms`.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from __future__ import annotations
 from numba import njit
 
 from ._jit import EXACT
-from .contact import contact_elastic_energy
+from .contact import elastic_energy_terms, row_elastic_energy
 from .layout import (
     A_CON,
     A_DAMP,
@@ -22,77 +23,84 @@ from .layout import (
     A_FRIC,
     A_KIN,
     A_TORQUE,
-    CF_FN,
-    CF_FS,
-    CF_IKN,
-    CF_IKR,
-    CF_IKS,
-    CF_IKTW,
-    CF_MB,
-    CF_MT,
     EN_VPREV,
+    F_LIVE,
 )
 
 
 @njit(**EXACT)
-def kinetic_energy(vel, angvel, mass, inertia, dynamic, EN):
+def kinetic_energy(B, EN):
     """K = 1/2 sum_dyn (m v_{n-1/2} . v_{n+1/2} + I w_{n-1/2} . w_{n+1/2}), J."""
+    vel = B.vel
+    angvel = B.angvel
     k = 0.0
     for b in range(vel.shape[0]):
-        if not dynamic[b]:
+        if not B.dynamic[b]:
             continue
         lin = 0.0
         rot = 0.0
         for c in range(3):
             lin += EN[b, EN_VPREV + c] * vel[b, c]
             rot += EN[b, EN_VPREV + 3 + c] * angvel[b, c]
-        k += 0.5 * (mass[b] * lin + inertia[b] * rot)
+        k += 0.5 * (B.mass[b] * lin + B.inertia[b] * rot)
     return k
 
 
 @njit(**EXACT)
-def elastic_energy(CF, nc):
-    """Total elastic energy of the contact springs, J (:func:`contact_elastic_energy`)."""
+def elastic_energy(C, P):
+    """Total elastic energy of the contact springs, J (:func:`row_elastic_energy`; rows
+    that are not live hold no force)."""
     e = 0.0
-    for k in range(nc):
-        e += contact_elastic_energy(k, CF)
+    for k in range(C.n):
+        e += row_elastic_energy(k, C, P)
     return e
 
 
 @njit(**EXACT)
-def elastic_parts(CF, nc):
-    """(normal, shear, bending, twist) elastic energies, J."""
+def live_elastic_energy(C, P, dynamic, dynamic_only):
+    """Elastic energy of the live rows, J; with ``dynamic_only`` only of the rows with at
+    least one dynamic body (the springs between two kinematic bodies act on nothing)."""
+    e = 0.0
+    for k in range(C.n):
+        if C.flags[k] & F_LIVE == 0:
+            continue
+        if dynamic_only and not (dynamic[C.ids[k, 0]] or dynamic[C.ids[k, 1]]):
+            continue
+        e += row_elastic_energy(k, C, P)
+    return e
+
+
+@njit(**EXACT)
+def elastic_parts(C, P):
+    """(normal, shear, bending, twist) elastic energies, J: :func:`elastic_energy_terms`
+    of each spring alone."""
     en = 0.0
     es = 0.0
     eb = 0.0
     et = 0.0
-    for k in range(nc):
-        en += 0.5 * CF[k, CF_FN] ** 2 * CF[k, CF_IKN]
-        es += (
-            0.5
-            * (CF[k, CF_FS] ** 2 + CF[k, CF_FS + 1] ** 2 + CF[k, CF_FS + 2] ** 2)
-            * CF[k, CF_IKS]
-        )
-        eb += (
-            0.5
-            * (CF[k, CF_MB] ** 2 + CF[k, CF_MB + 1] ** 2 + CF[k, CF_MB + 2] ** 2)
-            * CF[k, CF_IKR]
-        )
-        et += 0.5 * CF[k, CF_MT] ** 2 * CF[k, CF_IKTW]
+    for k in range(C.n):
+        c = C.cls[k]
+        fs2 = C.fs[k, 0] ** 2 + C.fs[k, 1] ** 2 + C.fs[k, 2] ** 2
+        mb2 = C.mb[k, 0] ** 2 + C.mb[k, 1] ** 2 + C.mb[k, 2] ** 2
+        en += elastic_energy_terms(C.fn[k], 0.0, 0.0, 0.0, P.ikn[c], 0.0, 0.0, 0.0)
+        es += elastic_energy_terms(0.0, fs2, 0.0, 0.0, 0.0, P.iks[c], 0.0, 0.0)
+        eb += elastic_energy_terms(0.0, 0.0, mb2, 0.0, 0.0, 0.0, P.ikr[c], 0.0)
+        et += elastic_energy_terms(0.0, 0.0, 0.0, C.mt[k], 0.0, 0.0, 0.0, P.iktw[c])
     return en, es, eb, et
 
 
 @njit(**EXACT)
-def ledger_sum(vel, angvel, mass, inertia, dynamic, EN, CF, nc, ACC):
+def ledger_sum(B, C, P, R):
     """K + U + dissipations - works (J); constant in time up to the integration error."""
+    acc = R.acc
     return (
-        kinetic_energy(vel, angvel, mass, inertia, dynamic, EN)
-        + elastic_energy(CF, nc)
-        + ACC[A_FRIC]
-        + ACC[A_DAMP]
-        + ACC[A_FRAC]
-        - ACC[A_TORQUE]
-        - ACC[A_EXT]
-        - ACC[A_KIN]
-        - ACC[A_CON]
+        kinetic_energy(B, R.energy)
+        + elastic_energy(C, P)
+        + acc[A_FRIC]
+        + acc[A_DAMP]
+        + acc[A_FRAC]
+        - acc[A_TORQUE]
+        - acc[A_EXT]
+        - acc[A_KIN]
+        - acc[A_CON]
     )

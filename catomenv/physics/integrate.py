@@ -31,12 +31,6 @@ from .layout import (
     EN_FE,
     EN_TE,
     EN_VPREV,
-    P_DAMP,
-    P_DT,
-    P_HALFSKIN2,
-    P_MAXDISP,
-    P_TRACK,
-    P_WATCH,
     S_BAD_BODY,
     S_BAD_QTY,
     S_REBUILD,
@@ -258,42 +252,34 @@ def newton_tracked(vel, angvel, pos, mass, inertia, inv_mass, inv_inertia, dynam
 
 
 @njit(**EXACT)
-def integrate(
-    pos,
-    vel,
-    angvel,
-    quat,
-    radius,
-    mass,
-    inertia,
-    inv_mass,
-    inv_inertia,
-    dynamic,
-    blocked,
-    fc,
-    tc,
-    fext,
-    text,
-    EN,
-    pos_build,
-    ACC,
-    IST,
-    prm,
-):
+def integrate(B, pos_build, R, p):
     """One NewtonIntegrator step for all bodies (see the module docstring).
 
-    Velocities and positions come from :func:`newton_tracked` (energy ledger on) or
-    :func:`newton_plain` (off); then orientations, the Verlet check and the watchdog. Flags
-    a Verlet rebuild (IST[S_REBUILD]) when a body moved more than skin/2 since the last
-    build. Returns the first unstable body or -1.
+    ``B`` a :class:`catomenv.physics.groups.BodyState` (its contact loads already summed),
+    ``pos_build`` (N,3) m the positions at the last Verlet build, ``R`` the
+    :class:`catomenv.physics.groups.Run` counters and ledger, ``p`` the
+    :class:`catomenv.physics.groups.StepParams`. Velocities and positions come from
+    :func:`newton_tracked` (energy ledger on) or :func:`newton_plain` (off); then
+    orientations, the Verlet check and the watchdog. Flags a Verlet rebuild
+    (R.status[S_REBUILD]) when a body moved more than skin/2 since the last build.
+    Returns the first unstable body or -1.
     """
-    dt = prm[P_DT]
-    d = prm[P_DAMP]
-    track = prm[P_TRACK] > 0.0
+    pos = B.pos
+    vel = B.vel
+    angvel = B.angvel
+    quat = B.quat
+    fc = B.contact_force
+    tc = B.contact_torque
+    EN = R.energy
+    ACC = R.acc
+    IST = R.status
+    dt = p.dt
+    d = p.damping
+    track = p.track_energy
     acc_work = IST[S_REFSET] == 1
-    watch = prm[P_WATCH] > 0.0
-    maxdisp = prm[P_MAXDISP]
-    half2 = prm[P_HALFSKIN2]
+    watch = p.watchdog
+    maxdisp = p.max_disp
+    half2 = p.half_skin2
     w_damp = 0.0
     w_tq = 0.0
     w_ext = 0.0
@@ -304,13 +290,13 @@ def integrate(
     # 1. velocities (and the trapezoidal works), positions
     if track:
         w_damp, w_tq, w_ext, w_kin, w_con = newton_tracked(
-            vel, angvel, pos, mass, inertia, inv_mass, inv_inertia, dynamic, blocked, fc, tc,
-            fext, text, EN, dt, d,
+            vel, angvel, pos, B.mass, B.inertia, B.inv_mass, B.inv_inertia, B.dynamic,
+            B.blocked, fc, tc, B.force, B.torque, EN, dt, d,
         )  # fmt: skip
     else:
         newton_plain(
-            vel, angvel, pos, mass, inv_mass, inv_inertia, dynamic, blocked, fc, tc, fext,
-            text, dt, d,
+            vel, angvel, pos, B.mass, B.inv_mass, B.inv_inertia, B.dynamic, B.blocked, fc,
+            tc, B.force, B.torque, dt, d,
         )  # fmt: skip
     # 2. orientations, Verlet displacement check, watchdog (a short loop body, so that the
     #    latency chains of consecutive bodies overlap)
@@ -337,8 +323,8 @@ def integrate(
     if rebuild:
         IST[S_REBUILD] = 1
     for b in range(n):
-        if watch and dynamic[b]:
-            bad = check_motion(b, pos, vel, angvel, radius, dt, maxdisp, IST)
+        if watch and B.dynamic[b]:
+            bad = check_motion(b, pos, vel, angvel, B.radius, dt, maxdisp, IST)
         elif not (abs(pos[b, 0]) + abs(pos[b, 1]) + abs(pos[b, 2]) < 1e300):
             bad = b  # always checked: a NaN position would corrupt the cell grid
             IST[S_BAD_QTY] = 3

@@ -1,45 +1,17 @@
-"""Column layout of the flat state arrays shared by the Numba kernels (no logic here).
+"""Bits and columns of the small state arrays shared by the Numba kernels (no logic here).
 
-Contacts live in two parallel row-major arrays sized by a capacity: ``CI`` (int64, one row
-per candidate pair of the Verlet list) and ``CF`` (float64). Module-level integers are
-compile-time constants for Numba.
+The contact rows and the bodies are named fields of :mod:`catomenv.physics.groups`; what
+remains here are the flag bits of a contact row, the columns of the per-body energy
+ledger (``Run.energy``), of the accumulators (``Run.acc``) and of the integer status
+(``Run.status``), and the kernel's return codes. Module-level integers are compile-time
+constants for Numba.
 """
 
 from __future__ import annotations
 
-# ---- CI: integer columns of a contact row -------------------------------------------
-CI_I = 0  # body id 1 (i < j)
-CI_J = 1  # body id 2
-CI_FLAGS = 2  # bit mask F_LIVE | F_BROKEN
-CI_KIND = 3  # current bond: NO_BOND / WEAK / STRONG (state.py)
-CI_PAIRKIND = 4  # bond kind the material table allows for this pair
-CI_ACT = 5  # 1 if i or j is an ACTIVE module (the index rule must be evaluated)
-NCI = 6
-
+# ---- Contacts.flags bits ----------------------------------------------------------------
 F_LIVE = 1  # the interaction exists (Yade: I->isReal())
 F_BROKEN = 2  # cohesion broken by strength (Yade: cohesionBroken); no re-bond until erased
-
-# ---- CF: float columns of a contact row ----------------------------------------------
-CF_FS = 0  # 0..2 shear force vector Fs, N (Yade phys->shearForce, force on body 2 is -Fs...)
-CF_NP = 3  # 3..5 contact normal of the previous step (ScGeom::normal before precompute)
-CF_Q0 = 6  # 6..9 initial relative orientation conj(q1_0) * q2_0 (ScGeom6D::initRotations)
-CF_FN = 10  # normal force, N, > 0 compression
-CF_UN = 11  # overlap (penetrationDepth), m
-CF_KN = 12  # N/m
-CF_KS = 13  # N/m
-CF_KR = 14  # N m / rad
-CF_KTW = 15  # N m / rad
-CF_MU = 16  # tan(min(phi1, phi2))
-CF_ADHN = 17  # Cn * min(R1, R2)^2, N (used only while bonded)
-CF_ADHS = 18  # Cs * min(R1, R2)^2, N
-CF_MB = 19  # 19..21 bending moment kr * bending, N m
-CF_MT = 22  # twist moment ktw * twist (along the normal), N m
-CF_IKN = 23  # 1/kn (0 if kn = 0): inverse stiffnesses keep divisions out of the hot loop
-CF_IKS = 24
-CF_IKR = 25
-CF_IKTW = 26
-CF_IRS = 27  # 1/(R1 + R2), 1/m
-NCF = 28
 
 # ---- EN: per-body energy bookkeeping (previous-step forces for trapezoidal work) -----
 EN_FD = 0  # 0..5 damping force and torque of the previous step
@@ -72,15 +44,6 @@ S_BAD_QTY = 4  # 1 velocity, 2 angular velocity, 3 position
 S_REFSET = 5
 S_NBREAK = 6  # number of bonds broken by strength
 NIST = 7
-
-# ---- PRM: float parameters passed to the kernel ---------------------------------------
-P_DT = 0
-P_DAMP = 1
-P_HALFSKIN2 = 2  # (skin/2)^2, m^2
-P_WATCH = 3  # 1.0 to run the watchdog
-P_TRACK = 4  # 1.0 to track the energy ledger
-P_MAXDISP = 5  # watchdog: max displacement per step as a fraction of the radius
-NPRM = 6
 
 # kernel return codes
 RUN_OK = 0

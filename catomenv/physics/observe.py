@@ -15,7 +15,7 @@ import math
 from numba import njit
 
 from ._jit import EXACT
-from .layout import CF_FN, CF_FS, CF_NP, CI_FLAGS, F_LIVE
+from .layout import F_LIVE
 
 
 @njit(**EXACT)
@@ -30,7 +30,7 @@ def group_reaction_z(fc, group, dynamic, g):
 
 
 @njit(**EXACT)
-def unbalanced_ratio(fc, force, dynamic, CI, CF, nc):
+def unbalanced_ratio(fc, force, dynamic, C):
     """Yade's unbalancedForce (-): mean over dynamic bodies of |F_contact + F_ext| divided
     by the mean over live contacts of |Fn n + Fs|; 0 when both vanish, inf when only the
     residual does not (Yade's ``Shop::unbalancedForce``)."""
@@ -45,12 +45,12 @@ def unbalanced_ratio(fc, force, dynamic, CI, CF, nc):
             nd += 1
     den = 0.0
     nl = 0
-    for k in range(nc):
-        if CI[k, CI_FLAGS] & F_LIVE:
-            fn = CF[k, CF_FN]
-            x = fn * CF[k, CF_NP] + CF[k, CF_FS]
-            y = fn * CF[k, CF_NP + 1] + CF[k, CF_FS + 1]
-            z = fn * CF[k, CF_NP + 2] + CF[k, CF_FS + 2]
+    for k in range(C.n):
+        if C.flags[k] & F_LIVE:
+            fn = C.fn[k]
+            x = fn * C.normal[k, 0] + C.fs[k, 0]
+            y = fn * C.normal[k, 1] + C.fs[k, 1]
+            z = fn * C.normal[k, 2] + C.fs[k, 2]
             den += math.sqrt(x * x + y * y + z * z)
             nl += 1
     mnum = num / nd if nd > 0 else 0.0

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ConfigError, InstabilityError
-from .detect import rebuild
-from .energy import elastic_parts, kinetic_energy, ledger_sum
+from .detect import NPAIR, empty_contacts, new_pair_index, pair_table, rebuild
+from .energy import elastic_parts, kinetic_energy, ledger_sum, live_elastic_energy
+from .groups import BodyState, ContactModel, Run, Scratch, StepParams
 from .layout import (
     A_CON,
     A_DAMP,
@@ -17,33 +18,12 @@ from .layout import (
     A_REF,
     A_TIME,
     A_TORQUE,
-    CF_FN,
-    CF_FS,
-    CF_KR,
-    CF_KTW,
-    CF_MB,
-    CF_MT,
-    CF_NP,
-    CF_UN,
-    CI_FLAGS,
-    CI_I,
-    CI_J,
-    CI_KIND,
     EN_DRIFT,
     EN_VPREV,
     F_LIVE,
     NACC,
-    NCF,
-    NCI,
     NEN,
     NIST,
-    NPRM,
-    P_DAMP,
-    P_DT,
-    P_HALFSKIN2,
-    P_MAXDISP,
-    P_TRACK,
-    P_WATCH,
     QTY_NAMES,
     RUN_REBUILD,
     RUN_UNSTABLE,
@@ -58,15 +38,24 @@ from .layout import (
 from .observe import group_reaction_z, unbalanced_ratio
 from .params import DEMParams, critical_dt, rotational_dt
 from .state import STRONG, WEAK, Bodies, MaterialTable
-from .step import initial_bonds, run_steps
+from .step import bound_run_steps, initial_bonds
 from .stress import body_stress
 
-#: arrays the kernel writes, in the order of ``Simulation._checked_arrays``
-_WRITABLE = {
+#: the Bodies arrays of the kernel's BodyState, with their kernel dtypes
+_KERNEL_ARRAYS = {
+    "pos": np.float64,
     "vel": np.float64,
     "angvel": np.float64,
-    "torque": np.float64,
+    "quat": np.float64,
+    "radius": np.float64,
+    "mass": np.float64,
+    "inertia": np.float64,
+    "dynamic": np.bool_,
+    "blocked": np.uint8,
     "force": np.float64,
+    "torque": np.float64,
+    "role": np.int8,
+    "index": np.int64,
     "reconnect": np.int8,
 }
 
@@ -142,54 +131,46 @@ class Simulation:
         rmin = float(b.radius.min())
         self._skin = params.verlet_skin * rmin
         self._tol = params.detect_tol
-        self.prm = np.zeros(NPRM)
-        self.prm[P_DAMP] = params.damping
-        self.prm[P_HALFSKIN2] = (0.5 * self._skin) ** 2
-        self.prm[P_WATCH] = 1.0 if params.watchdog else 0.0
-        self.prm[P_TRACK] = 1.0 if params.track_energy else 0.0
-        self.prm[P_MAXDISP] = params.watchdog_max_disp
         self._inv_mass = 1.0 / b.mass
         self._inv_inertia = 1.0 / b.inertia
         self._fc = np.zeros((n, 3))
         self._tc = np.zeros((n, 3))
-        self._EN = np.zeros((n, NEN))
-        self._EN[:, EN_DRIFT : EN_DRIFT + 3] = b.vel
-        self._EN[:, EN_DRIFT + 3 : EN_DRIFT + 6] = b.angvel
-        self._EN[:, EN_VPREV : EN_VPREV + 3] = b.vel
-        self._EN[:, EN_VPREV + 3 : EN_VPREV + 6] = b.angvel
-        self._ACC = np.zeros(NACC)
-        self._IST = np.zeros(NIST, dtype=np.int64)
+        self._B = self._body_state()
+        self._checked_arrays = self._kernel_arrays()
+        EN = np.zeros((n, NEN))
+        EN[:, EN_DRIFT : EN_DRIFT + 3] = b.vel
+        EN[:, EN_DRIFT + 3 : EN_DRIFT + 6] = b.angvel
+        EN[:, EN_VPREV : EN_VPREV + 3] = b.vel
+        EN[:, EN_VPREV + 3 : EN_VPREV + 6] = b.angvel
+        self._R = Run(EN, np.zeros(NACC), np.zeros(NIST, dtype=np.int64))
         self._maxidx = np.zeros(n, dtype=np.int64)
-        self._bond_tab = np.ascontiguousarray(materials.bond, dtype=np.int64)
-        self._cn = materials.normal_strength
-        self._cs = materials.shear_strength
-        self._CI = np.zeros((0, NCI), dtype=np.int64)
-        self._CF = np.zeros((0, NCF))
-        self._nc = 0
+        self._M = ContactModel(
+            b.material,
+            b.young,
+            b.ks_ratio,
+            b.friction,
+            np.ascontiguousarray(materials.bond, dtype=np.int64),
+            materials.normal_strength,
+            materials.shear_strength,
+            float(params.alpha_kr),
+            float(params.alpha_ktw),
+            float(self._skin),
+            bool(params.skip_kinematic_pairs),
+        )
+        self._pair_index = new_pair_index()
+        self._P = pair_table(np.zeros((1, NPAIR)), 0)
+        self._C = empty_contacts(0, n)
+        self._S = None
         self.n_rebuilds = 0
         self.n_capacity_growths = 0
         self._rebuild()
-        initial_bonds(
-            self._nc,
-            self._CI,
-            self._CF,
-            self._act,
-            self._n_act,
-            b.pos,
-            b.radius,
-            b.role,
-            b.index,
-            b.reconnect,
-            self._maxidx,
-            b.quat,
-            self._tol,
-        )
+        initial_bonds(self._C, self._B, self._maxidx, self._tol)
         self._check_initial_overlap()
         # time step: P-wave estimate and the rotation limit of the initial strong bonds
         c = self.contacts()
         strong = c["kind"] == STRONG
-        k = np.flatnonzero(self._CI[: self._nc, CI_FLAGS] & F_LIVE)[strong]
-        k_rot = np.maximum(self._CF[k, CF_KR], self._CF[k, CF_KTW])
+        cls = self._C.cls[self._live()][strong]
+        k_rot = np.maximum(self._P.kr[cls], self._P.ktw[cls])
         self.pwave_dt = critical_dt(b)
         self.rotational_dt = rotational_dt(
             b.inertia, b.dynamic, b.blocked, c["i"][strong], c["j"][strong], k_rot
@@ -207,16 +188,23 @@ class Simulation:
                     f"limit {self.rotational_dt:.6g} s); allowed (0, {crit:.6g}] s"
                 )
         self._dt = dt
-        self.prm[P_DT] = dt
+        self._p = StepParams(
+            float(dt),
+            float(params.damping),
+            float((0.5 * self._skin) ** 2),
+            bool(params.watchdog),
+            float(params.watchdog_max_disp),
+            bool(params.track_energy),
+        )
+        self._run_steps = bound_run_steps(self._B, self._C, self._P, self._S, self._R, self._p)
 
     # ------------------------------------------------------------------ internals
     def _check_initial_overlap(self):
         """Largest initial overlap of a pair with a dynamic body (``initial_overlap``);
         refused above DEMParams.max_initial_overlap (relative to the smaller radius)."""
         b = self.bodies
-        rows = np.arange(self._nc)
-        i = self._CI[rows, CI_I]
-        j = self._CI[rows, CI_J]
+        i = self._C.ids[: self._C.n, 0].astype(np.int64)
+        j = self._C.ids[: self._C.n, 1].astype(np.int64)
         d = np.linalg.norm(b.pos[j] - b.pos[i], axis=1)
         rmin = np.minimum(b.radius[i], b.radius[j])
         un = b.radius[i] + b.radius[j] - d
@@ -252,64 +240,66 @@ class Simulation:
             )
         # capacity: max_contacts_per_body per body (each row is shared by two bodies),
         # never shrinking; rebuild() allocates more rows when the list needs them
-        cap = max(self.params.max_contacts_per_body * b.n // 2, self._CI.shape[0])
-        CI, CF, nc, act, n_act = rebuild(
-            b.pos,
-            b.radius,
-            self._skin,
-            self._CI,
-            self._CF,
-            self._nc,
-            b.role,
-            b.material,
-            b.young,
-            b.ks_ratio,
-            b.friction,
-            self._bond_tab,
-            self._cn,
-            self._cs,
-            float(self.params.alpha_kr),
-            float(self.params.alpha_ktw),
-            cap,
-            b.dynamic,
-            bool(self.params.skip_kinematic_pairs),
-        )
-        if CI.shape[0] > cap:
+        cap = max(self.params.max_contacts_per_body * b.n // 2, self.capacity)
+        C, P = rebuild(self._B, self._M, self._C, self._P, self._pair_index, cap)
+        if C.ids.shape[0] > cap:
             self.n_capacity_growths += 1  # more candidate pairs than the capacity: grown
-        self._CI, self._CF, self._nc, self._act, self._n_act = CI, CF, int(nc), act, int(n_act)
-        self._pos_build = b.pos.copy()
-        self._IST[S_REBUILD] = 0
+        self._C, self._P = C, P
+        rows = max(C.n, 1)
+        if self._S is None or self._S.events.shape[0] < rows:
+            self._S = Scratch(
+                np.zeros((rows, 3)),
+                np.zeros((rows, 3)),
+                np.zeros((rows, 3)),
+                np.zeros(rows, dtype=np.int32),
+                self._maxidx,
+            )
+        self._R.status[S_REBUILD] = 0
         self.n_rebuilds += 1
 
-    def _coerce_writable(self):
-        """Make the kernel-written Bodies arrays C-contiguous with the kernel dtypes.
+    def _body_state(self) -> BodyState:
+        """The kernel's view of ``self.bodies`` (the very arrays, no copies)."""
+        b = self.bodies
+        return BodyState(
+            b.pos, b.vel, b.angvel, b.quat, b.radius, b.mass, b.inertia, self._inv_mass,
+            self._inv_inertia, b.dynamic, b.blocked, b.force, b.torque, b.role, b.index,
+            b.reconnect, self._fc, self._tc,
+        )  # fmt: skip
 
-        Checked once per array object: while ``Bodies`` still holds the very arrays that
-        passed the last check (the usual case: callers write into them in place), the
-        check is skipped (it cost ~8 us per :meth:`step` call, most of a small scene's
-        Python overhead).
+    def _kernel_arrays(self) -> tuple:
+        b = self.bodies
+        return tuple(getattr(b, name) for name in _KERNEL_ARRAYS)
+
+    def _coerce_writable(self):
+        """Keep the kernel's BodyState on the arrays ``self.bodies`` holds.
+
+        Drivers write into the Bodies arrays in place (the usual case: nothing to do, a
+        check of identities) or replace them; a replaced array is made C-contiguous,
+        writable and of the kernel dtype, and the BodyState is rebuilt. The compiled step
+        is bound to those exact types (:func:`catomenv.physics.step.bound_run_steps`).
         """
         b = self.bodies
-        last = getattr(self, "_checked_arrays", None)
-        if (
-            last is not None
-            and b.vel is last[0]
-            and b.angvel is last[1]
-            and b.torque is last[2]
-            and b.force is last[3]
-            and b.reconnect is last[4]
-        ):
+        last = self._checked_arrays
+        cur = self._kernel_arrays()
+        if all(x is y for x, y in zip(cur, last)):
             return
         n = b.n
-        for name, dt in _WRITABLE.items():
+        for name, dt in _KERNEL_ARRAYS.items():
             a = getattr(b, name)
-            shape = (n,) if name == "reconnect" else (n, 3)
-            if not isinstance(a, np.ndarray) or a.dtype != dt or not a.flags.c_contiguous:
-                a = np.ascontiguousarray(a, dtype=dt)
+            shape = (n, 3) if name in ("pos", "vel", "angvel", "force", "torque") else (n,)
+            shape = (n, 4) if name == "quat" else shape
+            if (
+                not isinstance(a, np.ndarray)
+                or a.dtype != dt
+                or not a.flags.c_contiguous
+                or not a.flags.writeable
+            ):
+                a = np.array(a, dtype=dt, order="C")
                 setattr(b, name, a)
             if a.shape != shape:
                 raise ConfigError(f"Bodies.{name} has shape {a.shape}, expected {shape}")
-        self._checked_arrays = (b.vel, b.angvel, b.torque, b.force, b.reconnect)
+        self._B = self._body_state()
+        self._checked_arrays = self._kernel_arrays()
 
     # ------------------------------------------------------------------ stepping
     def step(self, n: int = 1) -> None:
@@ -320,43 +310,14 @@ class Simulation:
         b = self.bodies
         left = int(n)
         while left > 0:
-            done, status = run_steps(
-                left,
-                b.pos,
-                b.vel,
-                b.angvel,
-                b.quat,
-                b.radius,
-                b.mass,
-                b.inertia,
-                self._inv_mass,
-                self._inv_inertia,
-                b.dynamic,
-                b.blocked,
-                b.force,
-                b.torque,
-                b.role,
-                b.index,
-                b.reconnect,
-                self._CI,
-                self._CF,
-                self._nc,
-                self._act,
-                self._n_act,
-                self._fc,
-                self._tc,
-                self._EN,
-                self._pos_build,
-                self._maxidx,
-                self._ACC,
-                self._IST,
-                self.prm,
-            )
+            done, status = self._run_steps(left, self._B, self._C, self._P, self._S, self._R,
+                                           self._p)  # fmt: skip
             left -= int(done)
             if status == RUN_UNSTABLE:
-                body = int(self._IST[S_BAD_BODY])
-                qty = QTY_NAMES.get(int(self._IST[S_BAD_QTY]), "state")
-                step = int(self._IST[S_BAD_STEP])
+                ist = self._R.status
+                body = int(ist[S_BAD_BODY])
+                qty = QTY_NAMES.get(int(ist[S_BAD_QTY]), "state")
+                step = int(ist[S_BAD_STEP])
                 raise InstabilityError(
                     f"DEM unstable at step {step}: {qty} of body {body} is non-finite or moved "
                     f"more than {self.params.watchdog_max_disp} r in one step "
@@ -416,26 +377,26 @@ class Simulation:
     @property
     def time(self) -> float:
         """Simulated time, s."""
-        return float(self._ACC[A_TIME])
+        return float(self._R.acc[A_TIME])
 
     @property
     def n_steps(self) -> int:
-        return int(self._IST[S_NSTEPS])
+        return int(self._R.status[S_NSTEPS])
 
     @property
     def n_contacts(self) -> int:
         """Number of live interactions."""
-        return int(np.count_nonzero(self._CI[: self._nc, CI_FLAGS] & F_LIVE))
+        return int(np.count_nonzero(self._C.flags[: self._C.n] & F_LIVE))
 
     @property
     def capacity(self) -> int:
         """Rows allocated for the Verlet list / contact state (grows, never drops rows)."""
-        return int(self._CI.shape[0])
+        return int(self._C.ids.shape[0])
 
     @property
     def n_broken(self) -> int:
         """Number of bonds broken by strength so far (tension or shear)."""
-        return int(self._IST[S_NBREAK])
+        return int(self._R.status[S_NBREAK])
 
     @property
     def body_forces(self) -> np.ndarray:
@@ -465,31 +426,35 @@ class Simulation:
         return {int(g): self.reaction_force(int(g)) for g in np.unique(b.group[~b.dynamic])}
 
     def _live(self) -> np.ndarray:
-        return np.flatnonzero(self._CI[: self._nc, CI_FLAGS] & F_LIVE)
+        return np.flatnonzero(self._C.flags[: self._C.n] & F_LIVE)
 
     def unbalanced_force(self) -> float:
         """Yade's unbalancedForce: mean |F_contact + F_ext| over dynamic bodies divided by the
         mean |Fn n + Fs| over live contacts (0 if there are no forces at all)."""
         b = self.bodies
         self._coerce_writable()  # b.force: the kernel's dtype and layout
-        return float(unbalanced_ratio(self._fc, b.force, b.dynamic, self._CI, self._CF, self._nc))
+        return float(unbalanced_ratio(self._fc, b.force, b.dynamic, self._C))
 
     def contacts(self) -> dict:
         """Live interactions: i, j (ids), kind (NO_BOND/WEAK/STRONG), fn (N, > 0 compression),
         fs (k,3) N, overlap (m), normal (k,3), moment_bending (k,3) N m, moment_twist (k,) N m."""
         k = self._live()
-        CI, CF = self._CI[k], self._CF[k]  # one gather of the live rows, then columns
+        C = self._C
         return {
-            "i": CI[:, CI_I].copy(),
-            "j": CI[:, CI_J].copy(),
-            "kind": CI[:, CI_KIND].astype(np.int8),
-            "fn": CF[:, CF_FN].copy(),
-            "fs": CF[:, CF_FS : CF_FS + 3].copy(),
-            "overlap": CF[:, CF_UN].copy(),
-            "normal": CF[:, CF_NP : CF_NP + 3].copy(),
-            "moment_bending": CF[:, CF_MB : CF_MB + 3].copy(),
-            "moment_twist": CF[:, CF_MT].copy(),
+            "i": C.ids[k, 0].astype(np.int64),
+            "j": C.ids[k, 1].astype(np.int64),
+            "kind": C.kind[k],
+            "fn": C.fn[k],
+            "fs": C.fs[k],
+            "overlap": C.un[k],
+            "normal": C.normal[k],
+            "moment_bending": C.mb[k],
+            "moment_twist": C.mt[k],
         }
+
+    def verlet_pairs(self) -> np.ndarray:
+        """(rows, 2) int64: body ids (i < j) of every row of the Verlet list, live or not."""
+        return self._C.ids[: self._C.n].astype(np.int64)
 
     def elastic_energy(self, dynamic_only: bool = True) -> float:
         """Elastic energy of the live contact springs, J: Fn^2/2kn + |Fs|^2/2ks + |Mb|^2/2kr
@@ -498,24 +463,12 @@ class Simulation:
         ``dynamic_only``: only contacts with at least one dynamic body (contacts between
         two kinematic bodies, e.g. a pump's device overlapping its walls, act on nothing).
         """
-        from .layout import CF_IKN, CF_IKR, CF_IKS, CF_IKTW
-
-        k = self._live()
-        if dynamic_only:
-            dyn = self.bodies.dynamic
-            k = k[dyn[self._CI[k, CI_I]] | dyn[self._CI[k, CI_J]]]
-        CF = self._CF
-        fs2 = np.sum(CF[k, CF_FS : CF_FS + 3] ** 2, axis=1)
-        mb2 = np.sum(CF[k, CF_MB : CF_MB + 3] ** 2, axis=1)
-        u = CF[k, CF_FN] ** 2 * CF[k, CF_IKN] + fs2 * CF[k, CF_IKS]
-        u = u + mb2 * CF[k, CF_IKR] + CF[k, CF_MT] ** 2 * CF[k, CF_IKTW]
-        return float(0.5 * np.sum(u))
+        dyn = self.bodies.dynamic
+        return float(live_elastic_energy(self._C, self._P, dyn, bool(dynamic_only)))
 
     def weak_partners(self, i: int) -> np.ndarray:
-        """Sorted ids of the bodies weakly bonded to body i."""
-        c = self.contacts()
-        w = c["kind"] == WEAK
-        return np.sort(np.concatenate([c["j"][w & (c["i"] == i)], c["i"][w & (c["j"] == i)]]))
+        """Sorted ids of the bodies weakly bonded to body i (:meth:`bond_partners`)."""
+        return self.bond_partners(i, WEAK)
 
     def bond_partners(self, i: int, kind: int) -> np.ndarray:
         """Sorted ids of the bodies bonded to body i with the given kind (WEAK or STRONG)."""
@@ -525,7 +478,7 @@ class Simulation:
 
     def stress(self) -> np.ndarray:
         """(N,3,3) Pa, Yade's bodyStressTensors (:func:`catomenv.physics.stress.body_stress`)."""
-        return body_stress(self.bodies.radius, self._CI, self._CF, self._nc)
+        return body_stress(self.bodies.radius, self._C)
 
     def energy(self) -> dict:
         """Energy ledger, J (see :mod:`catomenv.physics.energy`).
@@ -537,18 +490,13 @@ class Simulation:
         """
         if not self.params.track_energy:
             raise ConfigError("energy(): the ledger is off (DEMParams.track_energy=False)")
-        b = self.bodies
-        a = self._ACC
-        en, es, eb, et = elastic_parts(self._CF, self._nc)
-        kin = kinetic_energy(b.vel, b.angvel, b.mass, b.inertia, b.dynamic, self._EN)
+        self._coerce_writable()
+        a = self._R.acc
+        en, es, eb, et = elastic_parts(self._C, self._P)
+        kin = kinetic_energy(self._B, self._R.energy)
         bal = 0.0
-        if self._IST[S_REFSET]:
-            bal = (
-                ledger_sum(
-                    b.vel, b.angvel, b.mass, b.inertia, b.dynamic, self._EN, self._CF, self._nc, a
-                )
-                - a[A_REF]
-            )
+        if self._R.status[S_REFSET]:
+            bal = ledger_sum(self._B, self._C, self._P, self._R) - a[A_REF]
         return {
             "kinetic": float(kin),
             "elastic": float(en + es + eb + et),

@@ -1,23 +1,32 @@
-"""The DEM step loop: one njit call runs n steps on flat arrays (no allocation inside).
+"""The DEM step loop: one njit call runs n steps on the named state groups (no allocation).
 
 Order of one step, as Yade's engine list (ForceResetter, InteractionLoop with Ig2, the
 modified Ip2 of Sec. 3.3 and Law2, NewtonIntegrator):
 
-1. reset contact forces and torques;
-2. rows with an active module: geometry, new interactions (un >= 0), highest neighbour
+1. rows with an active module: geometry, new interactions (un >= 0), highest neighbour
    index per active module, then the cohesion rule (:mod:`catomenv.physics.cohesion`);
-3. every row: geometry, new interactions, bonds of newly touching cohering fixed pairs,
-   the contact law (:func:`catomenv.physics.contact.contact_forces`);
-4. integration (:func:`catomenv.physics.integrate.integrate`).
+2. every row: the contact law and the loads on the bodies
+   (:func:`catomenv.physics.contact.contact_forces`: law pass, fix-up pass of the rare
+   events, per-body reduction; the reduction overwrites the previous step's loads, which
+   is Yade's ForceResetter);
+3. integration (:func:`catomenv.physics.integrate.integrate`).
 
 The loop returns early when the Verlet list must be rebuilt (the caller rebuilds and calls
-again) or when the watchdog fires. The kernel takes arrays, not objects, so a batched
-version can loop over scenes.
+again) or when the watchdog fires.
+
+Stepping from another njit function. :func:`run_steps` takes only the NamedTuples of
+:mod:`catomenv.physics.groups` and returns two integers, so a batched driver compiled with
+Numba steps copy c of a batch by building copy c's groups (views of its arrays) and calling
+``run_steps(n, B, C, P, S, R, p)``: the very function :class:`catomenv.physics.Simulation`
+calls, hence bit-identical per copy. On ``RUN_REBUILD`` the driver rebuilds that copy's
+:class:`~catomenv.physics.groups.Contacts` (:func:`catomenv.physics.detect.rebuild`) and
+calls again. From Python, bind the compiled overload once (:func:`bound_run_steps`): a
+call through Numba's dispatcher type-checks every field of every group (about 16 us).
 """
 
 from __future__ import annotations
 
-from numba import njit
+from numba import njit, typeof
 
 from ._jit import EXACT
 from .cohesion import apply_rule, max_neighbour_index, rule_pass, set_bond
@@ -29,16 +38,7 @@ from .layout import (
     A_FRIC,
     A_REF,
     A_TIME,
-    CI_ACT,
-    CI_FLAGS,
-    CI_I,
-    CI_J,
-    CI_KIND,
-    CI_PAIRKIND,
     F_LIVE,
-    P_DT,
-    P_TRACK,
-    P_WATCH,
     RUN_OK,
     RUN_REBUILD,
     RUN_UNSTABLE,
@@ -55,109 +55,60 @@ _NO_BOND = int(NO_BOND)
 
 
 @njit(**EXACT)
-def start_new_contacts(act, n_act, CI, CF, pos, radius):
+def start_new_contacts(C, B):
     """Create the interactions of active-module rows that came into contact (un >= 0)."""
-    for a in range(n_act):
-        k = act[a]
-        if CI[k, CI_FLAGS] & F_LIVE:
+    pos = B.pos
+    radius = B.radius
+    for a in range(C.n_act):
+        k = C.act[a]
+        if C.flags[k] & F_LIVE:
             continue
-        i = CI[k, CI_I]
-        j = CI[k, CI_J]
+        i = C.ids[k, 0]
+        j = C.ids[k, 1]
         nx, ny, nz, dist, un = sphere_geometry(
             pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], radius[i], radius[j]
         )
         if un >= 0.0:
-            start_contact(k, nx, ny, nz, CI, CF)
+            start_contact(k, nx, ny, nz, C)
 
 
 @njit(**EXACT)
-def cohesion_pass(act, n_act, CI, CF, role, index, reconnect, maxidx, quat):
+def cohesion_pass(C, B, maxidx):
     """Sec. 3.3 rule on every live row with an active module (after max_neighbour_index)."""
-    max_neighbour_index(act, n_act, CI, role, index, maxidx)
-    rule_pass(act, n_act, CI, CF, role, index, reconnect, maxidx, quat)
+    max_neighbour_index(C, B, maxidx)
+    rule_pass(C, B, maxidx)
 
 
 @njit(**EXACT)
-def run_steps(
-    nsteps,
-    pos,
-    vel,
-    angvel,
-    quat,
-    radius,
-    mass,
-    inertia,
-    inv_mass,
-    inv_inertia,
-    dynamic,
-    blocked,
-    fext,
-    text,
-    role,
-    index,
-    reconnect,
-    CI,
-    CF,
-    nc,
-    act,
-    n_act,
-    fc,
-    tc,
-    EN,
-    pos_build,
-    maxidx,
-    ACC,
-    IST,
-    prm,
-):
-    """Run up to nsteps DEM steps. Returns (steps done, RUN_OK | RUN_REBUILD | RUN_UNSTABLE)."""
-    dt = prm[P_DT]
-    track = prm[P_TRACK] > 0.0
-    n = pos.shape[0]
+def run_steps(nsteps, B, C, P, S, R, p):
+    """Run up to ``nsteps`` DEM steps of one scene; returns (steps done, status).
+
+    B : :class:`~catomenv.physics.groups.BodyState`, C : :class:`~.groups.Contacts`,
+    P : :class:`~.groups.PairTable`, S : :class:`~.groups.Scratch`, R : :class:`~.groups.Run`,
+    p : :class:`~.groups.StepParams` (shapes and units there). Status: RUN_OK (all steps
+    done), RUN_REBUILD (some body moved more than skin/2 since the last build: rebuild the
+    Verlet list and call again) or RUN_UNSTABLE (the watchdog fired; R.status says where).
+    """
+    dt = p.dt
+    IST = R.status
+    ACC = R.acc
     # state written by a driver between calls: stop before it spreads through the contacts
-    bad = check_inputs(pos, vel, angvel, prm[P_WATCH] > 0.0, IST)
+    bad = check_inputs(B.pos, B.vel, B.angvel, p.watchdog, IST)
     if bad >= 0:
         IST[S_BAD_BODY] = bad
         IST[S_BAD_STEP] = IST[S_NSTEPS] + 1
         return 0, RUN_UNSTABLE
     for s in range(nsteps):
-        for b in range(n):
-            for c in range(3):
-                fc[b, c] = 0.0
-                tc[b, c] = 0.0
-        if n_act > 0:
-            start_new_contacts(act, n_act, CI, CF, pos, radius)
-            cohesion_pass(act, n_act, CI, CF, role, index, reconnect, maxidx, quat)
-        fric, frac, nbreak = contact_forces(
-            nc, CI, CF, pos, vel, angvel, quat, radius, fc, tc, dt, True
-        )
+        if C.n_act > 0:
+            start_new_contacts(C, B)
+            cohesion_pass(C, B, S.maxidx)
+        fric, frac, nbreak = contact_forces(C, P, B, S, dt)
         ACC[A_FRIC] += fric
         ACC[A_FRAC] += frac
         IST[S_NBREAK] += nbreak
-        bad = integrate(
-            pos,
-            vel,
-            angvel,
-            quat,
-            radius,
-            mass,
-            inertia,
-            inv_mass,
-            inv_inertia,
-            dynamic,
-            blocked,
-            fc,
-            tc,
-            fext,
-            text,
-            EN,
-            pos_build,
-            ACC,
-            IST,
-            prm,
-        )
-        if track and IST[S_REFSET] == 0:
-            ACC[A_REF] = ledger_sum(vel, angvel, mass, inertia, dynamic, EN, CF, nc, ACC)
+        bad = integrate(B, C.pos_build, R, p)
+        if p.track_energy and IST[S_REFSET] == 0:
+            ACC[A_REF] = ledger_sum(B, C, P, R)
             IST[S_REFSET] = 1
         IST[S_NSTEPS] += 1
         ACC[A_TIME] += dt
@@ -170,21 +121,41 @@ def run_steps(
 
 
 @njit(**EXACT)
-def initial_bonds(nc, CI, CF, act, n_act, pos, radius, role, index, reconnect, maxidx, quat, tol):
+def initial_bonds(C, B, maxidx, tol):
     """setCohesionNow on the initial state: rows with un >= -tol * min(R1, R2) become live
     interactions and are bonded by the Sec. 3.3 rule (fixed-fixed cohering pairs get the
     table's bond; active modules follow the index rule)."""
-    for k in range(nc):
-        i = CI[k, CI_I]
-        j = CI[k, CI_J]
-        nx, ny, nz, dist, un = pair_geometry(i, j, pos, radius)
-        if CI[k, CI_FLAGS] & F_LIVE == 0 and un >= -tol * min(radius[i], radius[j]):
-            start_contact(k, nx, ny, nz, CI, CF)
-    max_neighbour_index(act, n_act, CI, role, index, maxidx)
-    for k in range(nc):
-        if CI[k, CI_FLAGS] & F_LIVE == 0:
+    radius = B.radius
+    for k in range(C.n):
+        i = C.ids[k, 0]
+        j = C.ids[k, 1]
+        nx, ny, nz, dist, un = pair_geometry(i, j, B.pos, radius)
+        if C.flags[k] & F_LIVE == 0 and un >= -tol * min(radius[i], radius[j]):
+            start_contact(k, nx, ny, nz, C)
+    max_neighbour_index(C, B, maxidx)
+    for k in range(C.n):
+        if C.flags[k] & F_LIVE == 0:
             continue
-        if CI[k, CI_ACT]:
-            apply_rule(k, CI, CF, role, index, reconnect, maxidx, quat)
-        elif CI[k, CI_PAIRKIND] != _NO_BOND and CI[k, CI_KIND] == _NO_BOND:
-            set_bond(k, CI[k, CI_PAIRKIND], CI, CF, quat)
+        if C.has_active[k]:
+            apply_rule(k, C, B, maxidx)
+        elif C.pair_kind[k] != _NO_BOND and C.kind[k] == _NO_BOND:
+            set_bond(k, C.pair_kind[k], C, B.quat)
+
+
+_BOUND = {}
+
+
+def bound_run_steps(*groups):
+    """The compiled :func:`run_steps` for the types of ``groups`` (B, C, P, S, R, p),
+    compiled or loaded from the cache once per process and type signature.
+
+    Call it as ``fn(nsteps, B, C, P, S, R, p)``. It skips Numba's per-call type dispatch,
+    so every array must have exactly the dtype, dimension and layout of the groups it was
+    bound with (C-contiguous, writable); :class:`catomenv.physics.Simulation` guarantees
+    that for its own groups.
+    """
+    sig = (typeof(0),) + tuple(typeof(g) for g in groups)
+    fn = _BOUND.get(sig)
+    if fn is None:
+        fn = _BOUND[sig] = run_steps.compile(sig)
+    return fn

@@ -7,11 +7,11 @@ import math
 import numpy as np
 from numba import njit
 
-from .layout import CF_FN, CF_FS, CF_NP, CF_UN, CI_FLAGS, CI_I, CI_J, F_LIVE
+from .layout import F_LIVE
 
 
 @njit(cache=True, error_model="numpy")
-def body_stress(radius, CI, CF, nc):
+def body_stress(radius, C):
     """sigma_b = (1/V_b) sum_c f_c (x) l_c, Pa, V_b = 4/3 pi r_b^3.
 
     f_c is the contact force on body b and l_c the branch vector from its centre to the
@@ -22,14 +22,16 @@ def body_stress(radius, CI, CF, nc):
     """
     n = radius.shape[0]
     s = np.zeros((n, 3, 3))
-    for k in range(nc):
-        if CI[k, CI_FLAGS] & F_LIVE == 0:
+    f = np.empty(3)
+    for k in range(C.n):
+        if C.flags[k] & F_LIVE == 0:
             continue
-        i = CI[k, CI_I]
-        j = CI[k, CI_J]
-        nv = CF[k, CF_NP : CF_NP + 3]  # normal of the last force evaluation
-        un = CF[k, CF_UN]
-        f = CF[k, CF_FN] * nv + CF[k, CF_FS : CF_FS + 3]  # force on body 2
+        i = C.ids[k, 0]
+        j = C.ids[k, 1]
+        nv = C.normal[k]  # normal of the last force evaluation
+        un = C.un[k]
+        for p in range(3):
+            f[p] = C.fn[k] * nv[p] + C.fs[k, p]  # force on body 2
         a1 = radius[i] - 0.5 * un
         a2 = radius[j] - 0.5 * un
         for p in range(3):
