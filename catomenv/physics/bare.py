@@ -11,7 +11,7 @@ from __future__ import annotations
 from numba import njit
 
 from ._jit import EXACT
-from .contact import body_reduction, law_pass
+from .contact import law_pass
 from .integrate import integrate
 
 
@@ -23,6 +23,5 @@ def bare_steps(nsteps, B, C, P, S, R, p):
     n_ev = 0
     for _ in range(nsteps):
         n_ev += law_pass(C, P, B, S, p.dt)
-        body_reduction(C, S, B)
-        integrate(B, C.pos_build, R, p)
+        integrate(B, C, S, R, p)
     return n_ev

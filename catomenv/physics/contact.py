@@ -659,50 +659,162 @@ def fix_up_pass(n_ev, C, P, B, S, dt):
     return fric, frac, nbreak
 
 
-@njit(**ARR)
-def body_reduction(C, S, B):
-    """Contact force and torque on every body: the sum of its rows' loads in row order
-    (``Contacts.body_rows``), body j of a row getting -force_i and torque_j."""
-    fc = B.contact_force
-    tc = B.contact_torque
-    for b in range(fc.shape[0]):
-        fx = 0.0
-        fy = 0.0
-        fz = 0.0
-        tx = 0.0
-        ty = 0.0
-        tz = 0.0
-        for e in range(C.body_start[b], C.body_start[b + 1]):
-            r = C.body_rows[e]
-            k = np.uint64(r >> 1)
-            if r & 1 == 0:
-                fx += S.force_i[k, 0]
-                fy += S.force_i[k, 1]
-                fz += S.force_i[k, 2]
-                tx += S.torque_i[k, 0]
-                ty += S.torque_i[k, 1]
-                tz += S.torque_i[k, 2]
-            else:
-                fx -= S.force_i[k, 0]
-                fy -= S.force_i[k, 1]
-                fz -= S.force_i[k, 2]
-                tx += S.torque_j[k, 0]
-                ty += S.torque_j[k, 1]
-                tz += S.torque_j[k, 2]
-        fc[b, 0] = fx
-        fc[b, 1] = fy
-        fc[b, 2] = fz
-        tc[b, 0] = tx
-        tc[b, 1] = ty
-        tc[b, 2] = tz
+@njit(**INL)
+def body_loads(b, C, S):
+    """Contact force and torque on body b (N, N m): the sum of its rows' loads in row order
+    (``Contacts.body_rows``), body j of a row getting -force_i and torque_j. The per-body
+    reduction, run by :func:`catomenv.physics.integrate.integrate` body by body."""
+    fx = 0.0
+    fy = 0.0
+    fz = 0.0
+    tx = 0.0
+    ty = 0.0
+    tz = 0.0
+    for e in range(C.body_start[b], C.body_start[b + 1]):
+        r = C.body_rows[e]
+        k = np.uint64(r >> 1)
+        if r & 1 == 0:
+            fx += S.force_i[k, 0]
+            fy += S.force_i[k, 1]
+            fz += S.force_i[k, 2]
+            tx += S.torque_i[k, 0]
+            ty += S.torque_i[k, 1]
+            tz += S.torque_i[k, 2]
+        else:
+            fx -= S.force_i[k, 0]
+            fy -= S.force_i[k, 1]
+            fz -= S.force_i[k, 2]
+            tx += S.torque_j[k, 0]
+            ty += S.torque_j[k, 1]
+            tz += S.torque_j[k, 2]
+    return fx, fy, fz, tx, ty, tz
 
 
 @njit(**ARR)
 def contact_forces(C, P, B, S, dt):
-    """Law2_ScGeom6D_CohFrictPhys_CohesionMoment::go on every row, then the body loads:
-    :func:`law_pass`, :func:`fix_up_pass`, :func:`body_reduction` (module docstring).
-    Returns (friction dissipation J, fracture loss J, number of bonds broken)."""
+    """Law2_ScGeom6D_CohFrictPhys_CohesionMoment::go on every row: :func:`law_pass`, then
+    :func:`fix_up_pass` (module docstring); the row loads are in ``S``, summed per body by
+    :func:`body_loads`. Returns (friction dissipation J, fracture loss J, bonds broken)."""
     n_ev = law_pass(C, P, B, S, dt)
-    fric, frac, nbreak = fix_up_pass(n_ev, C, P, B, S, dt)
-    body_reduction(C, S, B)
-    return fric, frac, nbreak
+    return fix_up_pass(n_ev, C, P, B, S, dt)
+
+
+# ---------------------------------------------------------------- staged variant (proto)
+ROW_IDLE = 0
+ROW_ORDINARY = 1
+ROW_EVENT = 2
+
+
+@njit(**ARR)
+def force_pass(C, P, B, S, dt):
+    """Stage 1: geometry, normal and shear force of every row (state written for the
+    ordinary rows), row states in S.row and the event list. Returns the number of events."""
+    n_ev = 0
+    pos = B.pos
+    vel = B.vel
+    angvel = B.angvel
+    for k in range(C.n):
+        i = np.uint64(C.ids[k, 0])
+        j = np.uint64(C.ids[k, 1])
+        c = np.uint64(C.cls[k])
+        r1 = B.radius[i]
+        r2 = B.radius[j]
+        nx, ny, nz, dist, un = sphere_geometry(
+            pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], r1, r2
+        )
+        flags = C.flags[k]
+        kind = C.kind[k]
+        live = flags & F_LIVE != 0
+        dead = flags & F_LIVE == 0
+        bonded = kind != _NO_BOND
+        fn = P.kn[c] * un
+        adh_n = P.adhn[c] if bonded else 0.0
+        w1x = angvel[i, 0]
+        w1y = angvel[i, 1]
+        w1z = angvel[i, 2]
+        w2x = angvel[j, 0]
+        w2y = angvel[j, 1]
+        w2z = angvel[j, 2]
+        ofx = C.fs[k, 0]
+        ofy = C.fs[k, 1]
+        ofz = C.fs[k, 2]
+        onx = C.normal[k, 0]
+        ony = C.normal[k, 1]
+        onz = C.normal[k, 2]
+        fsx, fsy, fsz = rotate_shear(
+            ofx, ofy, ofz, onx, ony, onz, nx, ny, nz, w1x + w2x, w1y + w2y, w1z + w2z, dt
+        )
+        x = un * P.irs[c]
+        ux, uy, uz = shear_increment(
+            vel[j, 0] - vel[i, 0], vel[j, 1] - vel[i, 1], vel[j, 2] - vel[i, 2],
+            w1x, w1y, w1z, w2x, w2y, w2z, r1, r2, alpha_series(x), nx, ny, nz, dt,
+        )  # fmt: skip
+        ks = P.ks[c]
+        fsx -= ks * ux
+        fsy -= ks * uy
+        fsz -= ks * uz
+        max_fs = (P.adhs[c] if bonded else 0.0) + fn * P.mu[c]
+        if max_fs < 0.0:
+            max_fs = 0.0
+        fs2 = fsx * fsx + fsy * fsy + fsz * fsz
+        special = (
+            (-fn > adh_n)
+            | (fs2 > max_fs * max_fs)
+            | needs_fixed_bond(flags, kind, C.pair_kind[k], C.has_active[k])
+            | (abs(x) >= SMALL_OVERLAP)
+        )
+        event = (live & special) | (dead & (un >= 0.0))
+        keep = live & (not special)
+        C.fs[k, 0] = fsx if keep else ofx
+        C.fs[k, 1] = fsy if keep else ofy
+        C.fs[k, 2] = fsz if keep else ofz
+        C.normal[k, 0] = nx if keep else onx
+        C.normal[k, 1] = ny if keep else ony
+        C.normal[k, 2] = nz if keep else onz
+        C.fn[k] = fn if keep else C.fn[k]
+        C.un[k] = un if keep else C.un[k]
+        S.row[k] = ROW_ORDINARY if keep else (ROW_EVENT if event else ROW_IDLE)
+        S.events[n_ev] = k
+        n_ev += 1 if event else 0
+    return n_ev
+
+
+@njit(**ARR)
+def moment_pass(C, P, B, S):
+    """Stage 2: bond moments of the ordinary strong rows (:func:`bond_moments`)."""
+    q = B.quat
+    for k in range(C.n):
+        if C.kind[k] == _STRONG and S.row[k] == ROW_ORDINARY:
+            i = np.uint64(C.ids[k, 0])
+            j = np.uint64(C.ids[k, 1])
+            c = np.uint64(C.cls[k])
+            mbx, mby, mbz, mt = bond_moments(
+                q[i, 0], q[i, 1], q[i, 2], q[i, 3],
+                C.q0[k, 0], C.q0[k, 1], C.q0[k, 2], C.q0[k, 3],
+                q[j, 0], q[j, 1], q[j, 2], q[j, 3],
+                C.normal[k, 0], C.normal[k, 1], C.normal[k, 2], P.kr[c], P.ktw[c],
+            )  # fmt: skip
+            C.mb[k, 0] = mbx
+            C.mb[k, 1] = mby
+            C.mb[k, 2] = mbz
+            C.mt[k] = mt
+
+
+@njit(**ARR)
+def load_pass(C, B, S):
+    """Stage 3: the loads of the ordinary rows (:func:`contact_loads`), 0 elsewhere."""
+    for k in range(C.n):
+        i = np.uint64(C.ids[k, 0])
+        j = np.uint64(C.ids[k, 1])
+        nx = C.normal[k, 0]
+        ny = C.normal[k, 1]
+        nz = C.normal[k, 2]
+        mt = C.mt[k]
+        f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z = contact_loads(
+            C.fn[k], C.fs[k, 0], C.fs[k, 1], C.fs[k, 2], nx, ny, nz,
+            C.mb[k, 0] + mt * nx, C.mb[k, 1] + mt * ny, C.mb[k, 2] + mt * nz,
+            B.radius[i], B.radius[j], C.un[k],
+        )  # fmt: skip
+        if S.row[k] != ROW_ORDINARY:
+            f1x = f1y = f1z = t1x = t1y = t1z = t2x = t2y = t2z = 0.0
+        store_loads(k, S, f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z)

@@ -172,6 +172,7 @@ class Scratch(NamedTuple):
     torque_j: np.ndarray
     events: np.ndarray
     maxidx: np.ndarray
+    row: np.ndarray
 
 
 class Run(NamedTuple):

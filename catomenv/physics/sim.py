@@ -253,6 +253,7 @@ class Simulation:
                 np.zeros((rows, 3)),
                 np.zeros(rows, dtype=np.int32),
                 self._maxidx,
+                np.zeros(rows, dtype=np.int8),
             )
         self._R.status[S_REBUILD] = 0
         self.n_rebuilds += 1

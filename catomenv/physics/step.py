@@ -106,7 +106,7 @@ def run_steps(nsteps, B, C, P, S, R, p):
         ACC[A_FRIC] += fric
         ACC[A_FRAC] += frac
         IST[S_NBREAK] += nbreak
-        bad = integrate(B, C.pos_build, R, p)
+        bad = integrate(B, C, S, R, p)
         if p.track_energy and IST[S_REFSET] == 0:
             ACC[A_REF] = ledger_sum(B, C, P, R)
             IST[S_REFSET] = 1
