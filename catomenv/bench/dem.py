@@ -219,20 +219,16 @@ def time_full(nx, ny, nz, steps, repeat):
 def bare_groups(sim):
     """The groups of ``sim`` with its contact list cut to the live rows (the fixed list of
     the bare kernel, :func:`catomenv.physics.bare.bare_steps`) and the energy ledger off."""
-    from ..physics.detect import body_row_index
-    from ..physics.groups import Scratch
+    from ..physics.detect import segment_starts
     from ..physics.layout import F_LIVE
 
     C = sim._C
     live = np.flatnonzero(C.flags[: C.n] & F_LIVE)
     rows = {f: np.ascontiguousarray(getattr(C, f)[live]) for f in C._fields
-            if f not in ("n", "act", "n_act", "body_start", "body_rows", "pos_build")}  # fmt: skip
-    start, body_rows = body_row_index(rows["ids"], len(live), sim.bodies.n)
-    Cb = C._replace(n=len(live), n_act=0, body_start=start, body_rows=body_rows, **rows)
-    m = max(len(live), 1)
-    S = Scratch(np.zeros((m, 3)), np.zeros((m, 3)), np.zeros((m, 3)),
-                np.zeros(m, dtype=np.int32), sim._S.maxidx)  # fmt: skip
-    return sim._B, Cb, sim._P, S, sim._R, sim._p._replace(track_energy=False)
+            if f not in ("n", "act", "n_act", "row_start", "pos_build")}  # fmt: skip
+    start = segment_starts(rows["ids"], len(live), sim.bodies.n)
+    Cb = C._replace(n=len(live), n_act=0, row_start=start, **rows)
+    return sim._B, Cb, sim._P, sim._S, sim._R, sim._p._replace(track_energy=False)
 
 
 def time_bare(nx, ny, nz, steps, repeat):

@@ -1,9 +1,8 @@
 """Lower-bound kernel for benchmarks: the same contact law and integrator on a fixed list.
 
-No contact detection, no cohesion rule, no fix-up of rare events: every row of the list
-is taken to be a live interaction in its ordinary elastic state for ever (a row that
-would need an event contributes nothing; their count is returned). ``catomenv bench dem``
-compares the full kernel against it.
+No Verlet rebuilds, no cohesion rule, no energy ledger: the contact law and the
+integrator of :func:`catomenv.physics.step.contact_and_motion` on the rows given, every
+step. ``catomenv bench dem`` compares the full kernel against it.
 """
 
 from __future__ import annotations
@@ -11,17 +10,14 @@ from __future__ import annotations
 from numba import njit
 
 from ._jit import EXACT
-from .contact import law_pass
-from .integrate import integrate
+from .step import contact_and_motion
 
 
 @njit(**EXACT)
 def bare_steps(nsteps, B, C, P, S, R, p):
-    """nsteps of :func:`~catomenv.physics.contact.law_pass`, the per-body reduction and
-    :func:`~catomenv.physics.integrate.integrate` on rows 0..C.n-1 (groups as in
-    :func:`catomenv.physics.step.run_steps`). Returns the number of event rows seen."""
-    n_ev = 0
+    """nsteps of :func:`~catomenv.physics.step.contact_and_motion` (groups as in
+    :func:`catomenv.physics.step.run_steps`; pass ``p`` with ``track_energy=False`` for
+    the bare law). Returns the number of steps."""
     for _ in range(nsteps):
-        n_ev += law_pass(C, P, B, S, p.dt)
-        integrate(B, C, S, R, p)
-    return n_ev
+        contact_and_motion(B, C, P, S, R, p)
+    return nsteps

@@ -377,23 +377,9 @@ def needs_fixed_bond(flags, kind, pair_kind, has_active):
     )
 
 
-@njit(**INL)
-def store_loads(k, S, f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z):
-    """Write row k's loads (:func:`contact_loads`) to the per-row buffers of ``S``."""
-    S.force_i[k, 0] = f1x
-    S.force_i[k, 1] = f1y
-    S.force_i[k, 2] = f1z
-    S.torque_i[k, 0] = t1x
-    S.torque_i[k, 1] = t1y
-    S.torque_i[k, 2] = t1z
-    S.torque_j[k, 0] = t2x
-    S.torque_j[k, 1] = t2y
-    S.torque_j[k, 2] = t2z
-
-
-# ---------------------------------------------------------------------- the three passes
+# ---------------------------------------------------------------------- the contact step
 @njit(**ARR)
-def contact_row(k, C, P, B, S, dt, fric, frac, nbreak):
+def contact_row(k, C, P, B, dt, fric, frac, nbreak):
     """Law2_ScGeom6D_CohFrictPhys_CohesionMoment::go on row k, every case (fragile=True).
 
     * geometry (Ig2_Sphere_Sphere_ScGeom): n, un = R1 + R2 - |d|; a non-live row becomes
@@ -405,10 +391,11 @@ def contact_row(k, C, P, B, S, dt, fric, frac, nbreak):
       beyond it a bond breaks (SetBreakingState, latched as F_BROKEN) and Fs is scaled to
       max(0, Fn mu), dissipating (Fs_trial - Fs).(Fs + Fs_prev)/2ks (Yade's plastic
       dissipation in its trapezoidal form); then Fn < 0 is dropped;
-    * strong bonds add :func:`bond_moments`; the loads go to ``S`` (:func:`contact_loads`).
+    * strong bonds add :func:`bond_moments`; the loads are :func:`contact_loads`.
 
-    Takes and returns the running (friction dissipation J, fracture loss J, bonds broken)
-    so that the sums keep the row order.
+    The fix-up of the rare events (:func:`ordinary_row` handles the rest). Takes the
+    running (friction dissipation J, fracture loss J, bonds broken), so that the sums keep
+    the row order, and returns (the 9 loads of :func:`contact_loads`, fric, frac, nbreak).
     """
     i = np.uint64(C.ids[k, 0])  # unsigned: no negative-index wraparound code
     j = np.uint64(C.ids[k, 1])
@@ -421,8 +408,7 @@ def contact_row(k, C, P, B, S, dt, fric, frac, nbreak):
     )
     if C.flags[k] & F_LIVE == 0:
         if un < 0.0:
-            store_loads(k, S, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-            return fric, frac, nbreak
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, fric, frac, nbreak
         start_contact(k, nx, ny, nz, C)
     if needs_fixed_bond(C.flags[k], C.kind[k], C.pair_kind[k], C.has_active[k]):
         make_bond(k, C.pair_kind[k], C, B.quat)  # fixed pair: Sec. 3.3
@@ -433,8 +419,7 @@ def contact_row(k, C, P, B, S, dt, fric, frac, nbreak):
         if kind != _NO_BOND:
             nbreak += 1
         frac += erase_contact(k, un, C, P)
-        store_loads(k, S, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        return fric, frac, nbreak
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, fric, frac, nbreak
     w1x = B.angvel[i, 0]
     w1y = B.angvel[i, 1]
     w1z = B.angvel[i, 2]
@@ -528,293 +513,176 @@ def contact_row(k, C, P, B, S, dt, fric, frac, nbreak):
     f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z = contact_loads(
         fn, fsx, fsy, fsz, nx, ny, nz, mx, my, mz, r1, r2, un
     )
-    store_loads(k, S, f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z)
-    return fric, frac, nbreak
-
-
-@njit(**ARR)
-def law_pass(C, P, B, S, dt):
-    """The ordinary update of every row, with no data-dependent branch but one; returns
-    the number of events (rows left to :func:`fix_up_pass`, listed in ``S.events``).
-
-    For a live row the same scalar functions as :func:`contact_row` compute, in the same
-    order, Fn = kn un, the rotated and incremented Fs, the bond moments of a strong bond
-    and the loads (:func:`contact_loads`). The row is an *event*, and nothing of it is
-    written, when it needs any other branch of the law: a non-live row with un >= 0 (a
-    new interaction), a fixed pair to bond (:func:`needs_fixed_bond`), -Fn >
-    normalAdhesion (erasure), |Fs| > maxFs (sliding or breaking). A non-live row with
-    un < 0 loads nothing. State and loads are written through selects, so the loop body
-    is straight-line code apart from the strong-bond moments.
-    """
-    n_ev = 0
-    pos = B.pos
-    vel = B.vel
-    angvel = B.angvel
-    for k in range(C.n):
-        i = np.uint64(C.ids[k, 0])
-        j = np.uint64(C.ids[k, 1])
-        c = np.uint64(C.cls[k])
-        r1 = B.radius[i]
-        r2 = B.radius[j]
-        nx, ny, nz, dist, un = sphere_geometry(
-            pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], r1, r2
-        )
-        flags = C.flags[k]
-        kind = C.kind[k]
-        live = flags & F_LIVE != 0
-        dead = flags & F_LIVE == 0
-        bonded = kind != _NO_BOND
-        fn = P.kn[c] * un
-        adh_n = P.adhn[c] if bonded else 0.0
-        w1x = angvel[i, 0]
-        w1y = angvel[i, 1]
-        w1z = angvel[i, 2]
-        w2x = angvel[j, 0]
-        w2y = angvel[j, 1]
-        w2z = angvel[j, 2]
-        ofx = C.fs[k, 0]
-        ofy = C.fs[k, 1]
-        ofz = C.fs[k, 2]
-        onx = C.normal[k, 0]
-        ony = C.normal[k, 1]
-        onz = C.normal[k, 2]
-        fsx, fsy, fsz = rotate_shear(
-            ofx, ofy, ofz, onx, ony, onz, nx, ny, nz, w1x + w2x, w1y + w2y, w1z + w2z, dt
-        )
-        x = un * P.irs[c]
-        ux, uy, uz = shear_increment(
-            vel[j, 0] - vel[i, 0], vel[j, 1] - vel[i, 1], vel[j, 2] - vel[i, 2],
-            w1x, w1y, w1z, w2x, w2y, w2z, r1, r2, alpha_series(x), nx, ny, nz, dt,
-        )  # fmt: skip
-        ks = P.ks[c]
-        fsx -= ks * ux
-        fsy -= ks * uy
-        fsz -= ks * uz
-        max_fs = (P.adhs[c] if bonded else 0.0) + fn * P.mu[c]
-        if max_fs < 0.0:
-            max_fs = 0.0
-        fs2 = fsx * fsx + fsy * fsy + fsz * fsz
-        strong = kind == _STRONG
-        mbx = 0.0
-        mby = 0.0
-        mbz = 0.0
-        mt = 0.0
-        large = False
-        if strong:
-            q = B.quat
-            dw, dx, dy, dz = relative_rotation(
-                q[i, 0], q[i, 1], q[i, 2], q[i, 3],
-                C.q0[k, 0], C.q0[k, 1], C.q0[k, 2], C.q0[k, 3],
-                q[j, 0], q[j, 1], q[j, 2], q[j, 3],
-            )  # fmt: skip
-            nv2 = dx * dx + dy * dy + dz * dz
-            rx, ry, rz = scaled_axis(dw, dx, dy, dz, small_angle_factor(nv2))
-            mbx, mby, mbz, mt = moments_of_rotation(rx, ry, rz, nx, ny, nz, P.kr[c], P.ktw[c])
-            large = nv2 >= SMALL_ANGLE2
-        special = (
-            (-fn > adh_n)
-            | (fs2 > max_fs * max_fs)
-            | needs_fixed_bond(flags, kind, C.pair_kind[k], C.has_active[k])
-            | (abs(x) >= SMALL_OVERLAP)
-            | large
-        )
-        event = (live & special) | (dead & (un >= 0.0))
-        keep = live & (not special)  # write the ordinary update
-        C.fs[k, 0] = fsx if keep else ofx
-        C.fs[k, 1] = fsy if keep else ofy
-        C.fs[k, 2] = fsz if keep else ofz
-        C.normal[k, 0] = nx if keep else onx
-        C.normal[k, 1] = ny if keep else ony
-        C.normal[k, 2] = nz if keep else onz
-        C.fn[k] = fn if keep else C.fn[k]
-        C.un[k] = un if keep else C.un[k]
-        if strong & keep:
-            C.mb[k, 0] = mbx
-            C.mb[k, 1] = mby
-            C.mb[k, 2] = mbz
-            C.mt[k] = mt
-        mx = mbx + mt * nx
-        my = mby + mt * ny
-        mz = mbz + mt * nz
-        f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z = contact_loads(
-            fn, fsx, fsy, fsz, nx, ny, nz, mx, my, mz, r1, r2, un
-        )
-        if not keep:  # a select: a non-live row loads nothing, an event is redone
-            f1x = f1y = f1z = t1x = t1y = t1z = t2x = t2y = t2z = 0.0
-        store_loads(k, S, f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z)
-        S.events[n_ev] = k
-        n_ev += 1 if event else 0
-    return n_ev
-
-
-@njit(**ARR)
-def fix_up_pass(n_ev, C, P, B, S, dt):
-    """:func:`contact_row` on the rows the law pass listed, in row order. Returns
-    (friction dissipation J, fracture loss J, number of bonds broken)."""
-    fric = 0.0
-    frac = 0.0
-    nbreak = 0
-    for e in range(n_ev):
-        fric, frac, nbreak = contact_row(S.events[e], C, P, B, S, dt, fric, frac, nbreak)
-    return fric, frac, nbreak
+    return f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z, fric, frac, nbreak
 
 
 @njit(**INL)
-def body_loads(b, C, S):
-    """Contact force and torque on body b (N, N m): the sum of its rows' loads in row order
-    (``Contacts.body_rows``), body j of a row getting -force_i and torque_j. The per-body
-    reduction, run by :func:`catomenv.physics.integrate.integrate` body by body."""
-    fx = 0.0
-    fy = 0.0
-    fz = 0.0
-    tx = 0.0
-    ty = 0.0
-    tz = 0.0
-    for e in range(C.body_start[b], C.body_start[b + 1]):
-        r = C.body_rows[e]
-        k = np.uint64(r >> 1)
-        if r & 1 == 0:
-            fx += S.force_i[k, 0]
-            fy += S.force_i[k, 1]
-            fz += S.force_i[k, 2]
-            tx += S.torque_i[k, 0]
-            ty += S.torque_i[k, 1]
-            tz += S.torque_i[k, 2]
-        else:
-            fx -= S.force_i[k, 0]
-            fy -= S.force_i[k, 1]
-            fz -= S.force_i[k, 2]
-            tx += S.torque_j[k, 0]
-            ty += S.torque_j[k, 1]
-            tz += S.torque_j[k, 2]
-    return fx, fy, fz, tx, ty, tz
+def ordinary_row(k, i, j, c, nx, ny, nz, un, r1, r2, C, P, B, dt):
+    """The ordinary update of live row k: no new bond, no erasure, no sliding, small
+    rotation and overlap. Straight-line code but for the strong-bond moments.
 
-
-@njit(**ARR)
-def contact_forces(C, P, B, S, dt):
-    """Law2_ScGeom6D_CohFrictPhys_CohesionMoment::go on every row: :func:`law_pass`, then
-    :func:`fix_up_pass` (module docstring); the row loads are in ``S``, summed per body by
-    :func:`body_loads`. Returns (friction dissipation J, fracture loss J, bonds broken)."""
-    n_ev = law_pass(C, P, B, S, dt)
-    return fix_up_pass(n_ev, C, P, B, S, dt)
-
-
-# ---------------------------------------------------------------- staged variant (proto)
-ROW_IDLE = 0
-ROW_ORDINARY = 1
-ROW_EVENT = 2
-
-
-@njit(**ARR)
-def force_pass(C, P, B, S, dt):
-    """Stage 1: geometry, normal and shear force of every row (state written for the
-    ordinary rows), row states in S.row and the event list. Returns the number of events."""
-    n_ev = 0
-    pos = B.pos
-    vel = B.vel
+    The same scalar functions as :func:`contact_row`, in the same order: Fn = kn un, Fs
+    rotated (:func:`rotate_shear`) and incremented (:func:`shear_increment` with
+    :func:`alpha_series`), the moments of a strong bond (:func:`relative_rotation`,
+    :func:`small_angle_factor`, :func:`moments_of_rotation`), the loads
+    (:func:`contact_loads`). Returns (special, the 9 loads): ``special`` is True when the
+    row needs :func:`contact_row` instead (a fixed pair to bond, -Fn > normalAdhesion,
+    |Fs| > maxFs, |un|/(R1+R2) >= SMALL_OVERLAP, a rotation with |v|^2 >= SMALL_ANGLE2);
+    the row's state is written only when it is not special.
+    """
+    flags = C.flags[k]
+    kind = C.kind[k]
+    bonded = kind != _NO_BOND
+    fn = P.kn[c] * un
+    adh_n = P.adhn[c] if bonded else 0.0
     angvel = B.angvel
-    for k in range(C.n):
-        i = np.uint64(C.ids[k, 0])
-        j = np.uint64(C.ids[k, 1])
-        c = np.uint64(C.cls[k])
-        r1 = B.radius[i]
-        r2 = B.radius[j]
-        nx, ny, nz, dist, un = sphere_geometry(
-            pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], r1, r2
-        )
-        flags = C.flags[k]
-        kind = C.kind[k]
-        live = flags & F_LIVE != 0
-        dead = flags & F_LIVE == 0
-        bonded = kind != _NO_BOND
-        fn = P.kn[c] * un
-        adh_n = P.adhn[c] if bonded else 0.0
-        w1x = angvel[i, 0]
-        w1y = angvel[i, 1]
-        w1z = angvel[i, 2]
-        w2x = angvel[j, 0]
-        w2y = angvel[j, 1]
-        w2z = angvel[j, 2]
-        ofx = C.fs[k, 0]
-        ofy = C.fs[k, 1]
-        ofz = C.fs[k, 2]
-        onx = C.normal[k, 0]
-        ony = C.normal[k, 1]
-        onz = C.normal[k, 2]
-        fsx, fsy, fsz = rotate_shear(
-            ofx, ofy, ofz, onx, ony, onz, nx, ny, nz, w1x + w2x, w1y + w2y, w1z + w2z, dt
-        )
-        x = un * P.irs[c]
-        ux, uy, uz = shear_increment(
-            vel[j, 0] - vel[i, 0], vel[j, 1] - vel[i, 1], vel[j, 2] - vel[i, 2],
-            w1x, w1y, w1z, w2x, w2y, w2z, r1, r2, alpha_series(x), nx, ny, nz, dt,
+    vel = B.vel
+    w1x = angvel[i, 0]
+    w1y = angvel[i, 1]
+    w1z = angvel[i, 2]
+    w2x = angvel[j, 0]
+    w2y = angvel[j, 1]
+    w2z = angvel[j, 2]
+    fsx, fsy, fsz = rotate_shear(
+        C.fs[k, 0], C.fs[k, 1], C.fs[k, 2], C.normal[k, 0], C.normal[k, 1], C.normal[k, 2],
+        nx, ny, nz, w1x + w2x, w1y + w2y, w1z + w2z, dt,
+    )  # fmt: skip
+    x = un * P.irs[c]
+    ux, uy, uz = shear_increment(
+        vel[j, 0] - vel[i, 0], vel[j, 1] - vel[i, 1], vel[j, 2] - vel[i, 2],
+        w1x, w1y, w1z, w2x, w2y, w2z, r1, r2, alpha_series(x), nx, ny, nz, dt,
+    )  # fmt: skip
+    ks = P.ks[c]
+    fsx -= ks * ux
+    fsy -= ks * uy
+    fsz -= ks * uz
+    max_fs = (P.adhs[c] if bonded else 0.0) + fn * P.mu[c]
+    if max_fs < 0.0:
+        max_fs = 0.0
+    fs2 = fsx * fsx + fsy * fsy + fsz * fsz
+    strong = kind == _STRONG
+    mbx = 0.0
+    mby = 0.0
+    mbz = 0.0
+    mt = 0.0
+    large = False
+    if strong:
+        q = B.quat
+        dw, dx, dy, dz = relative_rotation(
+            q[i, 0], q[i, 1], q[i, 2], q[i, 3],
+            C.q0[k, 0], C.q0[k, 1], C.q0[k, 2], C.q0[k, 3],
+            q[j, 0], q[j, 1], q[j, 2], q[j, 3],
         )  # fmt: skip
-        ks = P.ks[c]
-        fsx -= ks * ux
-        fsy -= ks * uy
-        fsz -= ks * uz
-        max_fs = (P.adhs[c] if bonded else 0.0) + fn * P.mu[c]
-        if max_fs < 0.0:
-            max_fs = 0.0
-        fs2 = fsx * fsx + fsy * fsy + fsz * fsz
-        special = (
-            (-fn > adh_n)
-            | (fs2 > max_fs * max_fs)
-            | needs_fixed_bond(flags, kind, C.pair_kind[k], C.has_active[k])
-            | (abs(x) >= SMALL_OVERLAP)
-        )
-        event = (live & special) | (dead & (un >= 0.0))
-        keep = live & (not special)
-        C.fs[k, 0] = fsx if keep else ofx
-        C.fs[k, 1] = fsy if keep else ofy
-        C.fs[k, 2] = fsz if keep else ofz
-        C.normal[k, 0] = nx if keep else onx
-        C.normal[k, 1] = ny if keep else ony
-        C.normal[k, 2] = nz if keep else onz
-        C.fn[k] = fn if keep else C.fn[k]
-        C.un[k] = un if keep else C.un[k]
-        S.row[k] = ROW_ORDINARY if keep else (ROW_EVENT if event else ROW_IDLE)
-        S.events[n_ev] = k
-        n_ev += 1 if event else 0
-    return n_ev
-
-
-@njit(**ARR)
-def moment_pass(C, P, B, S):
-    """Stage 2: bond moments of the ordinary strong rows (:func:`bond_moments`)."""
-    q = B.quat
-    for k in range(C.n):
-        if C.kind[k] == _STRONG and S.row[k] == ROW_ORDINARY:
-            i = np.uint64(C.ids[k, 0])
-            j = np.uint64(C.ids[k, 1])
-            c = np.uint64(C.cls[k])
-            mbx, mby, mbz, mt = bond_moments(
-                q[i, 0], q[i, 1], q[i, 2], q[i, 3],
-                C.q0[k, 0], C.q0[k, 1], C.q0[k, 2], C.q0[k, 3],
-                q[j, 0], q[j, 1], q[j, 2], q[j, 3],
-                C.normal[k, 0], C.normal[k, 1], C.normal[k, 2], P.kr[c], P.ktw[c],
-            )  # fmt: skip
+        nv2 = dx * dx + dy * dy + dz * dz
+        rx, ry, rz = scaled_axis(dw, dx, dy, dz, small_angle_factor(nv2))
+        mbx, mby, mbz, mt = moments_of_rotation(rx, ry, rz, nx, ny, nz, P.kr[c], P.ktw[c])
+        large = nv2 >= SMALL_ANGLE2
+    special = (
+        (-fn > adh_n)
+        | (fs2 > max_fs * max_fs)
+        | needs_fixed_bond(flags, kind, C.pair_kind[k], C.has_active[k])
+        | (abs(x) >= SMALL_OVERLAP)
+        | large
+    )
+    if not special:
+        C.fs[k, 0] = fsx
+        C.fs[k, 1] = fsy
+        C.fs[k, 2] = fsz
+        C.normal[k, 0] = nx
+        C.normal[k, 1] = ny
+        C.normal[k, 2] = nz
+        C.fn[k] = fn
+        C.un[k] = un
+        if strong:
             C.mb[k, 0] = mbx
             C.mb[k, 1] = mby
             C.mb[k, 2] = mbz
             C.mt[k] = mt
+    mx = mbx + mt * nx
+    my = mby + mt * ny
+    mz = mbz + mt * nz
+    f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z = contact_loads(
+        fn, fsx, fsy, fsz, nx, ny, nz, mx, my, mz, r1, r2, un
+    )
+    return special, f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z
+
+
+@njit(**INL)
+def contact_segment(b, C, P, B, S, dt, fric, frac, nbreak):
+    """Law2_ScGeom6D_CohFrictPhys_CohesionMoment::go on the rows of body b (those with
+    i = b, ``C.row_start[b]`` to ``C.row_start[b+1]``), and body b's contact loads.
+
+    Each row takes :func:`ordinary_row`, or :func:`contact_row` when it is an event (a
+    non-live row with un >= 0, or a special live row); a non-live row with un < 0 loads
+    nothing. Row k's loads go to body b in registers and to body j > b in
+    ``S.j_loads[j]``; body b's loads are ``S.j_loads[b]`` (its rows as body j, all in
+    earlier segments) plus its own rows', in row order: the per-body reduction, in the
+    order of a loop that adds each row's loads to both bodies as it goes (so the sums
+    are bit-identical to it). ``S.j_loads[b]`` is zeroed for the next step.
+    Returns (force x, y, z N, torque x, y, z N m on body b, fric, frac, nbreak) with the
+    running friction dissipation (J), fracture loss (J) and number of bonds broken.
+    """
+    pos = B.pos
+    jl = S.j_loads
+    fx = jl[b, 0]
+    fy = jl[b, 1]
+    fz = jl[b, 2]
+    tx = jl[b, 3]
+    ty = jl[b, 4]
+    tz = jl[b, 5]
+    for c in range(6):
+        jl[b, c] = 0.0
+    i = np.uint64(b)
+    r1 = B.radius[i]
+    for k in range(C.row_start[b], C.row_start[b + 1]):
+        j = np.uint64(C.ids[k, 1])
+        r2 = B.radius[j]
+        nx, ny, nz, dist, un = sphere_geometry(
+            pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], r1, r2
+        )
+        if C.flags[k] & F_LIVE:
+            special, f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z = ordinary_row(
+                k, i, j, np.uint64(C.cls[k]), nx, ny, nz, un, r1, r2, C, P, B, dt
+            )
+        else:
+            if un < 0.0:
+                continue
+            special = True
+        if special:
+            f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z, fric, frac, nbreak = contact_row(
+                k, C, P, B, dt, fric, frac, nbreak
+            )
+        fx += f1x
+        fy += f1y
+        fz += f1z
+        tx += t1x
+        ty += t1y
+        tz += t1z
+        jl[j, 0] -= f1x
+        jl[j, 1] -= f1y
+        jl[j, 2] -= f1z
+        jl[j, 3] += t2x
+        jl[j, 4] += t2y
+        jl[j, 5] += t2z
+    return fx, fy, fz, tx, ty, tz, fric, frac, nbreak
 
 
 @njit(**ARR)
-def load_pass(C, B, S):
-    """Stage 3: the loads of the ordinary rows (:func:`contact_loads`), 0 elsewhere."""
-    for k in range(C.n):
-        i = np.uint64(C.ids[k, 0])
-        j = np.uint64(C.ids[k, 1])
-        nx = C.normal[k, 0]
-        ny = C.normal[k, 1]
-        nz = C.normal[k, 2]
-        mt = C.mt[k]
-        f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z = contact_loads(
-            C.fn[k], C.fs[k, 0], C.fs[k, 1], C.fs[k, 2], nx, ny, nz,
-            C.mb[k, 0] + mt * nx, C.mb[k, 1] + mt * ny, C.mb[k, 2] + mt * nz,
-            B.radius[i], B.radius[j], C.un[k],
-        )  # fmt: skip
-        if S.row[k] != ROW_ORDINARY:
-            f1x = f1y = f1z = t1x = t1y = t1z = t2x = t2y = t2z = 0.0
-        store_loads(k, S, f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z)
+def contact_block(b0, b1, C, P, B, S, dt, fric, frac, nbreak):
+    """:func:`contact_segment` of bodies b0 .. b1-1 in order; their contact loads go to
+    ``B.contact_force`` and ``B.contact_torque``. Returns the running (fric J, frac J,
+    nbreak). One call per block of bodies keeps Numba's call overhead (every array of
+    every group is an argument) off the per-body cost."""
+    fc = B.contact_force
+    tc = B.contact_torque
+    for b in range(b0, b1):
+        fx, fy, fz, tx, ty, tz, fric, frac, nbreak = contact_segment(
+            b, C, P, B, S, dt, fric, frac, nbreak
+        )
+        fc[b, 0] = fx
+        fc[b, 1] = fy
+        fc[b, 2] = fz
+        tc[b, 0] = tx
+        tc[b, 1] = ty
+        tc[b, 2] = tz
+    return fric, frac, nbreak

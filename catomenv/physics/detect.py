@@ -7,8 +7,8 @@ initial rotations, broken flag) survives; live rows that fell out of range are k
 never dropped. Rebuilds are triggered by the integrator when some body moved more than
 skin/2 since the last build (see :func:`catomenv.physics.integrate.integrate`).
 
-A rebuild also makes the per-body row lists of the force reduction
-(:func:`body_row_index`) and the list of rows with an active module, and gives each new
+A rebuild also makes the segment of each body (its rows as body i, :func:`segment_starts`)
+and the list of rows with an active module, and gives each new
 row its pair class (the constants of :class:`catomenv.physics.groups.PairTable`, shared by
 all rows with bit-identical constants).
 """
@@ -311,31 +311,20 @@ def empty_contacts(cap, n_bodies):
         np.zeros(1, dtype=np.int64),
         0,
         np.zeros(n_bodies + 1, dtype=np.int64),
-        np.zeros(1, dtype=np.int32),
         np.zeros((n_bodies, 3)),
     )
 
 
 @njit(cache=True, error_model="numpy")
-def body_row_index(ids, nc, n_bodies):
-    """Per-body row lists (CSR): (start (N+1,), rows (2 nc,)); the rows of body b are
-    rows[start[b]:start[b+1]], ascending, each entry 2 k + side (0: b is i, 1: b is j)."""
+def segment_starts(ids, nc, n_bodies):
+    """(N+1,) first row of each body's segment: rows with i = b are start[b] to
+    start[b+1] - 1 (rows sorted by (i, j))."""
     start = np.zeros(n_bodies + 1, dtype=np.int64)
     for k in range(nc):
         start[ids[k, 0] + 1] += 1
-        start[ids[k, 1] + 1] += 1
     for b in range(n_bodies):
         start[b + 1] += start[b]
-    fill = start[:-1].copy()
-    rows = np.empty(max(2 * nc, 1), dtype=np.int32)
-    for k in range(nc):
-        i = ids[k, 0]
-        j = ids[k, 1]
-        rows[fill[i]] = 2 * k
-        fill[i] += 1
-        rows[fill[j]] = 2 * k + 1
-        fill[j] += 1
-    return start, rows
+    return start
 
 
 @njit(cache=True, error_model="numpy")
@@ -437,9 +426,8 @@ def rebuild(B, M, old, P, index, min_capacity):
         else:
             b += 1
     act, n_act = active_rows(C.has_active, k)
-    start, rows = body_row_index(C.ids, k, n)
     C = Contacts(
         k, C.ids, C.cls, C.flags, C.kind, C.pair_kind, C.has_active, C.fs, C.normal, C.fn,
-        C.un, C.q0, C.mb, C.mt, act, n_act, start, rows, pos.copy(),
+        C.un, C.q0, C.mb, C.mt, act, n_act, segment_starts(C.ids, k, n), pos.copy(),
     )  # fmt: skip
     return C, pair_table(table, count)

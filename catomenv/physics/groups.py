@@ -15,8 +15,8 @@ makes a new :class:`Contacts`.
 Sizes of a contact row (what the contact law streams per update): 8 B ids, 4 B pair class,
 4 B flags/kinds, 64 B of interaction state (Fs, previous normal, Fn, un) and 64 B of
 strong-bond state (initial rotation, moments; read only for strong bonds): 144 B, against
-272 B when every row carried its own copy of the 12 pair constants. The per-pair
-constants live once per pair class in :class:`PairTable`.
+272 B when every row carried its own copy of the 12 pair constants and 48 B of int64
+bookkeeping. The per-pair constants live once per pair class in :class:`PairTable`.
 """
 
 from __future__ import annotations
@@ -81,9 +81,8 @@ class Contacts(NamedTuple):
     mb (C,3) N m, bending moment; mt (C,) N m, twist moment along the normal;
     act (A,) int64, the rows with an active module (``n_act`` in use);
     n_act : int;
-    body_start (N+1,) int64 and body_rows (2C,) int32: the rows of body b are
-    ``body_rows[body_start[b]:body_start[b+1]]``, ascending, each entry ``2 k + side``
-    (side 0: b is i of row k, 1: b is j);
+    row_start (N+1,) int64, the rows with i = b are ``row_start[b]`` to
+    ``row_start[b+1] - 1`` (the *segment* of body b);
     pos_build (N,3) m, body positions at the last Verlet build.
     """
 
@@ -103,8 +102,7 @@ class Contacts(NamedTuple):
     mt: np.ndarray
     act: np.ndarray
     n_act: int
-    body_start: np.ndarray
-    body_rows: np.ndarray
+    row_start: np.ndarray
     pos_build: np.ndarray
 
 
@@ -159,20 +157,19 @@ class ContactModel(NamedTuple):
 
 
 class Scratch(NamedTuple):
-    """Buffers of one step, overwritten by the next (sized by the contact rows).
+    """Per-body buffers of a step.
 
-    force_i (C,3) N, force of row k on its body i (body j gets the opposite);
-    torque_i (C,3) N m and torque_j (C,3) N m, torques of row k on bodies i and j;
-    events (C,) int32, rows the law pass left to the fix-up pass (first ``n`` entries);
-    maxidx (N,) int64, highest neighbour index of each active module (Sec. 3.3).
+    j_loads (N,6): force (N) and torque (N m) accumulated during a step on each body from
+    the rows where it is body j (all in earlier segments); consumed, and zeroed, when the
+    body's own segment is reached; maxidx (N,) int64, highest neighbour index of each
+    active module (Sec. 3.3); works (5,) float64, the step's running (damping, torque,
+    external, kinematic, constraint) work sums over bodies, J x 2
+    (:func:`catomenv.physics.integrate.integrate_block`).
     """
 
-    force_i: np.ndarray
-    torque_i: np.ndarray
-    torque_j: np.ndarray
-    events: np.ndarray
+    j_loads: np.ndarray
     maxidx: np.ndarray
-    row: np.ndarray
+    works: np.ndarray
 
 
 class Run(NamedTuple):

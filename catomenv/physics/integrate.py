@@ -10,9 +10,9 @@ Energy bookkeeping (optional): each non-conservative force's work over [t_{n-1},
 the trapezoid 1/2 (F_{n-1} + F_n) . (x_n - x_{n-1}); with the kinetic energy
 K_n = 1/2 m v_{n-1/2} . v_{n+1/2} this makes K_n - K_{n-1} equal the total work exactly.
 
-The step's per-body work is one loop (:func:`integrate`): the body's contact loads (the
-per-body reduction of the contact law's row loads), Newton's update, orientation, Verlet
-check, watchdog; every per-body function is also what a body of a batched scene runs.
+The integrator works body by body (:func:`integrate_body`, :func:`watchdog`): the step
+(:mod:`catomenv.physics.step`) integrates each body as soon as the contact law has
+finished with it.
 """
 
 from __future__ import annotations
@@ -23,7 +23,6 @@ import numpy as np
 from numba import njit
 
 from ._jit import EXACT, EXACT_INLINE
-from .contact import body_loads
 from .layout import (
     A_CON,
     A_DAMP,
@@ -38,7 +37,6 @@ from .layout import (
     EN_VPREV,
     S_BAD_BODY,
     S_BAD_QTY,
-    S_REBUILD,
     S_REFSET,
 )
 
@@ -273,73 +271,70 @@ def moved_beyond(b, pos, pos_build, half2):
     return not (dx * dx + dy * dy + dz * dz <= half2)
 
 
-@njit(**EXACT)
-def integrate(B, C, S, R, p):
-    """One NewtonIntegrator step for all bodies (see the module docstring), one body at a
-    time: its contact loads (the per-body reduction,
-    :func:`catomenv.physics.contact.body_loads`, written to ``B.contact_force`` and
-    ``B.contact_torque``), velocities and position (:func:`newton_tracked` with the energy
-    ledger, :func:`newton_plain` without), orientation (:func:`orient`), the Verlet check
-    and the watchdog.
-
-    Groups as in :func:`catomenv.physics.step.run_steps`. Flags a Verlet rebuild
-    (R.status[S_REBUILD]) when a body moved more than skin/2 since the last build. Returns
-    the first unstable body (in body order) or -1.
-    """
-    pos = B.pos
+@njit(**EXACT_INLINE)
+def integrate_body(b, B, R, p):
+    """One NewtonIntegrator step of body b, whose contact loads are in
+    ``B.contact_force[b]``, ``B.contact_torque[b]``: velocities and position
+    (:func:`newton_tracked` with the energy ledger, :func:`newton_plain` without),
+    orientation (:func:`orient`). Returns body b's (damping, torque, external, kinematic,
+    constraint) works (J x 2, 0 without the ledger) and whether it moved more than skin/2
+    since the last Verlet build."""
     fc = B.contact_force
     tc = B.contact_torque
-    EN = R.energy
-    ACC = R.acc
-    IST = R.status
-    dt = p.dt
-    d = p.damping
-    track = p.track_energy
-    acc_work = IST[S_REFSET] == 1
-    watch = p.watchdog
-    maxdisp = p.max_disp
-    half2 = p.half_skin2
-    pos_build = C.pos_build
-    w_damp = 0.0
-    w_tq = 0.0
-    w_ext = 0.0
-    w_kin = 0.0
-    w_con = 0.0
-    bad = -1
-    rebuild = False
-    for b in range(pos.shape[0]):
-        fx, fy, fz, tx, ty, tz = body_loads(b, C, S)
-        fc[b, 0] = fx
-        fc[b, 1] = fy
-        fc[b, 2] = fz
-        tc[b, 0] = tx
-        tc[b, 1] = ty
-        tc[b, 2] = tz
-        if track:
-            bd, bt, be, bk, bc = newton_tracked(b, B, fc, tc, EN, dt, d)
-            w_damp += bd  # per-body sums keep the loop-carried accumulator chains short
-            w_tq += bt
-            w_ext += be
-            w_kin += bk
-            w_con += bc
-        else:
-            newton_plain(b, B, fc, tc, dt, d)
-        orient(b, B, dt)
-        rebuild |= moved_beyond(b, pos, pos_build, half2)
+    bd = 0.0
+    bt = 0.0
+    be = 0.0
+    bk = 0.0
+    bc = 0.0
+    if p.track_energy:
+        bd, bt, be, bk, bc = newton_tracked(b, B, fc, tc, R.energy, p.dt, p.damping)
+    else:
+        newton_plain(b, B, fc, tc, p.dt, p.damping)
+    orient(b, B, p.dt)
+    return bd, bt, be, bk, bc
+
+
+@njit(**EXACT_INLINE)
+def watchdog(b, B, p, IST):
+    """The watchdog on body b after its update (:func:`check_motion` on dynamic bodies
+    when ``p.watchdog``; a non-finite position is always caught: it would corrupt the cell
+    grid). Returns b or -1; sets IST[S_BAD_QTY] when it returns b."""
+    pos = B.pos
+    if p.watchdog and B.dynamic[b]:
+        return check_motion(b, pos, B.vel, B.angvel, B.radius, p.dt, p.max_disp, IST)
+    if not (abs(pos[b, 0]) + abs(pos[b, 1]) + abs(pos[b, 2]) < 1e300):
+        IST[S_BAD_QTY] = 3
+        return b
+    return -1
+
+
+@njit(**EXACT)
+def integrate_block(b0, b1, B, C, R, p, works, rebuild, bad):
+    """:func:`integrate_body`, the Verlet check (:func:`moved_beyond`) and the
+    :func:`watchdog` on bodies b0 .. b1-1 in order. ``works`` (5,) holds the running
+    (damping, torque, external, kinematic, constraint) work sums (J x 2, added in body
+    order); returns the running (rebuild flag, first unstable body or -1)."""
+    for b in range(b0, b1):
+        bd, bt, be, bk, bc = integrate_body(b, B, R, p)
+        works[0] += bd  # per-body sums keep the loop-carried accumulator chains short
+        works[1] += bt
+        works[2] += be
+        works[3] += bk
+        works[4] += bc
+        rebuild |= moved_beyond(b, B.pos, C.pos_build, p.half_skin2)
         if bad < 0:
-            if watch and B.dynamic[b]:
-                bad = check_motion(b, pos, B.vel, B.angvel, B.radius, dt, maxdisp, IST)
-            elif not (abs(pos[b, 0]) + abs(pos[b, 1]) + abs(pos[b, 2]) < 1e300):
-                bad = b  # always checked: a NaN position would corrupt the cell grid
-                IST[S_BAD_QTY] = 3
-    if rebuild:
-        IST[S_REBUILD] = 1
-    if acc_work:
-        ACC[A_DAMP] -= 0.5 * w_damp
-        ACC[A_TORQUE] += 0.5 * w_tq
-        ACC[A_EXT] += 0.5 * w_ext
-        ACC[A_KIN] += 0.5 * w_kin
-        ACC[A_CON] += 0.5 * w_con
-    if bad >= 0:
-        IST[S_BAD_BODY] = bad
-    return bad
+            bad = watchdog(b, B, p, R.status)
+    return rebuild, bad
+
+
+@njit(**EXACT)
+def book_works(R, works):
+    """Add a step's trapezoidal works (``works`` (5,): sums over bodies, J x 2, see
+    :func:`integrate_block`) to the ledger, once the reference of the balance is set."""
+    ACC = R.acc
+    if R.status[S_REFSET] == 1:
+        ACC[A_DAMP] -= 0.5 * works[0]
+        ACC[A_TORQUE] += 0.5 * works[1]
+        ACC[A_EXT] += 0.5 * works[2]
+        ACC[A_KIN] += 0.5 * works[3]
+        ACC[A_CON] += 0.5 * works[4]

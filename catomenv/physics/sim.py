@@ -245,16 +245,8 @@ class Simulation:
         if C.ids.shape[0] > cap:
             self.n_capacity_growths += 1  # more candidate pairs than the capacity: grown
         self._C, self._P = C, P
-        rows = max(C.n, 1)
-        if self._S is None or self._S.events.shape[0] < rows:
-            self._S = Scratch(
-                np.zeros((rows, 3)),
-                np.zeros((rows, 3)),
-                np.zeros((rows, 3)),
-                np.zeros(rows, dtype=np.int32),
-                self._maxidx,
-                np.zeros(rows, dtype=np.int8),
-            )
+        if self._S is None:
+            self._S = Scratch(np.zeros((b.n, 6)), self._maxidx, np.zeros(5))
         self._R.status[S_REBUILD] = 0
         self.n_rebuilds += 1
 

@@ -5,11 +5,13 @@ modified Ip2 of Sec. 3.3 and Law2, NewtonIntegrator):
 
 1. rows with an active module: geometry, new interactions (un >= 0), highest neighbour
    index per active module, then the cohesion rule (:mod:`catomenv.physics.cohesion`);
-2. every row: the contact law and the loads on the bodies
-   (:func:`catomenv.physics.contact.contact_forces`: law pass, fix-up pass of the rare
-   events, per-body reduction; the reduction overwrites the previous step's loads, which
-   is Yade's ForceResetter);
-3. integration (:func:`catomenv.physics.integrate.integrate`).
+2. the contact law and the integration, body by body in id order
+   (:func:`contact_and_motion`): the rows of body b (i = b) take the contact law
+   (:func:`catomenv.physics.contact.contact_segment`: the ordinary update of a row, or
+   the fix-up of a rare event), body b's loads are summed, and body b is integrated
+   (:func:`catomenv.physics.integrate.integrate_body`). Rows are sorted by (i, j) with
+   i < j, so once its own rows are done no later row reads body b: integrating it then
+   gives the numbers of the engine order (every force, then every body), bit for bit.
 
 The loop returns early when the Verlet list must be rebuilt (the caller rebuilds and calls
 again) or when the watchdog fires.
@@ -30,9 +32,9 @@ from numba import njit, typeof
 
 from ._jit import EXACT
 from .cohesion import apply_rule, max_neighbour_index, rule_pass, set_bond
-from .contact import contact_forces, pair_geometry, sphere_geometry, start_contact
+from .contact import contact_block, pair_geometry, sphere_geometry, start_contact
 from .energy import ledger_sum
-from .integrate import check_inputs, integrate
+from .integrate import book_works, check_inputs, integrate_block
 from .layout import (
     A_FRAC,
     A_FRIC,
@@ -79,6 +81,50 @@ def cohesion_pass(C, B, maxidx):
     rule_pass(C, B, maxidx)
 
 
+#: bodies per block of :func:`contact_and_motion` (their rows' data stays in cache between
+#: the contact law and the integration; one call of each per block)
+BLOCK = 64
+
+
+@njit(**EXACT)
+def contact_and_motion(B, C, P, S, R, p):
+    """The contact law (Law2 on every row) and NewtonIntegrator, body by body in id order.
+
+    For each block of BLOCK bodies: :func:`catomenv.physics.contact.contact_block` (the
+    rows of each body b, i = b, and b's contact loads, written to ``B.contact_force``,
+    ``B.contact_torque``: Yade's ForceResetter + the force accumulation), then
+    :func:`catomenv.physics.integrate.integrate_block` (NewtonIntegrator, Verlet check and
+    watchdog on those bodies). A body is integrated only once no later row reads it
+    (rows are sorted by (i, j), i < j). The dissipations and works are summed in row and
+    body order and booked in ``R``; flags a rebuild (R.status[S_REBUILD]) when some body
+    moved more than skin/2 since the last build. Returns the first unstable body or -1.
+    """
+    IST = R.status
+    ACC = R.acc
+    fric = 0.0
+    frac = 0.0
+    nbreak = 0
+    works = S.works
+    for c in range(5):
+        works[c] = 0.0
+    rebuild = False
+    bad = -1
+    n = B.pos.shape[0]
+    for b0 in range(0, n, BLOCK):
+        b1 = min(b0 + BLOCK, n)
+        fric, frac, nbreak = contact_block(b0, b1, C, P, B, S, p.dt, fric, frac, nbreak)
+        rebuild, bad = integrate_block(b0, b1, B, C, R, p, works, rebuild, bad)
+    ACC[A_FRIC] += fric
+    ACC[A_FRAC] += frac
+    IST[S_NBREAK] += nbreak
+    book_works(R, works)
+    if rebuild:
+        IST[S_REBUILD] = 1
+    if bad >= 0:
+        IST[S_BAD_BODY] = bad
+    return bad
+
+
 @njit(**EXACT)
 def run_steps(nsteps, B, C, P, S, R, p):
     """Run up to ``nsteps`` DEM steps of one scene; returns (steps done, status).
@@ -102,11 +148,7 @@ def run_steps(nsteps, B, C, P, S, R, p):
         if C.n_act > 0:
             start_new_contacts(C, B)
             cohesion_pass(C, B, S.maxidx)
-        fric, frac, nbreak = contact_forces(C, P, B, S, dt)
-        ACC[A_FRIC] += fric
-        ACC[A_FRAC] += frac
-        IST[S_NBREAK] += nbreak
-        bad = integrate(B, C, S, R, p)
+        bad = contact_and_motion(B, C, P, S, R, p)
         if p.track_energy and IST[S_REFSET] == 0:
             ACC[A_REF] = ledger_sum(B, C, P, R)
             IST[S_REFSET] = 1
