@@ -219,15 +219,12 @@ def time_full(nx, ny, nz, steps, repeat):
 def bare_groups(sim):
     """The groups of ``sim`` with its contact list cut to the live rows (the fixed list of
     the bare kernel, :func:`catomenv.physics.bare.bare_steps`) and the energy ledger off."""
-    from ..physics.detect import segment_starts
-    from ..physics.layout import F_LIVE
+    from ..physics.layout import F_LIVE, M_FLAGS
 
     C = sim._C
-    live = np.flatnonzero(C.flags[: C.n] & F_LIVE)
-    rows = {f: np.ascontiguousarray(getattr(C, f)[live]) for f in C._fields
-            if f not in ("n", "act", "n_act", "row_start", "pos_build")}  # fmt: skip
-    start = segment_starts(rows["ids"], len(live), sim.bodies.n)
-    Cb = C._replace(n=len(live), n_act=0, row_start=start, **rows)
+    live = np.flatnonzero(C.meta[: C.n, M_FLAGS] & F_LIVE)
+    rows = {f: np.ascontiguousarray(getattr(C, f)[live]) for f in ("ids", "cls", "meta", "state", "bond")}
+    Cb = C._replace(n=len(live), n_act=0, **rows)
     return sim._B, Cb, sim._P, sim._S, sim._R, sim._p._replace(track_energy=False)
 
 

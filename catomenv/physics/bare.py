@@ -1,8 +1,8 @@
 """Lower-bound kernel for benchmarks: the same contact law and integrator on a fixed list.
 
-No Verlet rebuilds, no cohesion rule, no energy ledger: the contact law and the
-integrator of :func:`catomenv.physics.step.contact_and_motion` on the rows given, every
-step. ``catomenv bench dem`` compares the full kernel against it.
+No Verlet rebuilds, no cohesion rule, no energy ledger: the contact law
+(:func:`catomenv.physics.contact.contact_forces`) and the integrator on the rows given,
+every step. ``catomenv bench dem`` compares the full kernel against it.
 """
 
 from __future__ import annotations
@@ -10,14 +10,16 @@ from __future__ import annotations
 from numba import njit
 
 from ._jit import EXACT
-from .step import contact_and_motion
+from .contact import contact_forces
+from .integrate import integrate
 
 
 @njit(**EXACT)
 def bare_steps(nsteps, B, C, P, S, R, p):
-    """nsteps of :func:`~catomenv.physics.step.contact_and_motion` (groups as in
-    :func:`catomenv.physics.step.run_steps`; pass ``p`` with ``track_energy=False`` for
-    the bare law). Returns the number of steps."""
+    """nsteps of the contact law and :func:`~catomenv.physics.integrate.integrate` (groups
+    as in :func:`catomenv.physics.step.run_steps`; pass ``p`` with ``track_energy=False``
+    for the bare law). Returns the number of steps."""
     for _ in range(nsteps):
-        contact_and_motion(B, C, P, S, R, p)
+        contact_forces(C, P, B, p.dt)
+        integrate(B, C.pos_build, R, p)
     return nsteps

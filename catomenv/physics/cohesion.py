@@ -17,7 +17,7 @@ from numba import njit
 
 from ._jit import EXACT, EXACT_INLINE
 from .contact import make_bond
-from .layout import F_BROKEN, F_LIVE
+from .layout import BD_MB, BD_MT, F_BROKEN, F_LIVE, M_FLAGS, M_KIND, M_PAIRKIND
 from .state import (
     ACTIVE,
     NO_BOND,
@@ -51,7 +51,7 @@ def max_neighbour_index(C, B, maxidx):
         maxidx[C.ids[k, 1]] = NO_NEIGHBOUR
     for a in range(C.n_act):
         k = C.act[a]
-        if C.flags[k] & F_LIVE == 0:
+        if C.meta[k, M_FLAGS] & F_LIVE == 0:
             continue
         i = C.ids[k, 0]
         j = C.ids[k, 1]
@@ -94,8 +94,8 @@ def wanted_bond(k, C, B, maxidx):
     i = C.ids[k, 0]
     j = C.ids[k, 1]
     return rule_kind(
-        C.pair_kind[k],
-        C.kind[k],
+        C.meta[k, M_PAIRKIND],
+        C.meta[k, M_KIND],
         B.role[i] == _ACTIVE,
         B.role[j] == _ACTIVE,
         B.reconnect[i],
@@ -112,7 +112,7 @@ def set_bond(k, kind, C, quat):
     """Bond contact k (:func:`catomenv.physics.contact.make_bond`) unless its cohesion was
     broken by strength (cohesionBroken, latched until the interaction is erased).
     Returns whether the bond was made."""
-    if C.flags[k] & F_BROKEN:
+    if C.meta[k, M_FLAGS] & F_BROKEN:
         return False
     make_bond(k, kind, C, quat)
     return True
@@ -121,10 +121,10 @@ def set_bond(k, kind, C, quat):
 @njit(**EXACT_INLINE)
 def release_bond(k, C):
     """SetBreakingState without the cohesionBroken latch: adhesion off, moments off."""
-    C.kind[k] = _NO_BOND
+    C.meta[k, M_KIND] = _NO_BOND
     for c in range(3):
-        C.mb[k, c] = 0.0
-    C.mt[k] = 0.0
+        C.bond[k, BD_MB + c] = 0.0
+    C.bond[k, BD_MT] = 0.0
 
 
 @njit(**EXACT)
@@ -132,7 +132,7 @@ def change_bond(k, want, C, quat):
     """Give live contact k the bond kind ``want`` != its current one (release the old
     bond first, :func:`release_bond`; a new bond is not made if cohesion was broken by
     strength, :func:`set_bond`). A real call: it runs only when the rule changes a bond."""
-    if C.kind[k] != _NO_BOND:
+    if C.meta[k, M_KIND] != _NO_BOND:
         release_bond(k, C)
     if want != _NO_BOND:
         set_bond(k, want, C, quat)
@@ -142,7 +142,7 @@ def change_bond(k, want, C, quat):
 def apply_rule(k, C, B, maxidx):
     """Apply the Sec. 3.3 rule to live contact k: create, keep or break its bond."""
     want = wanted_bond(k, C, B, maxidx)
-    if want < 0 or want == C.kind[k]:
+    if want < 0 or want == C.meta[k, M_KIND]:
         return
     change_bond(k, want, C, B.quat)
 
@@ -153,6 +153,6 @@ def rule_pass(C, B, maxidx):
     :func:`max_neighbour_index`)."""
     for a in range(C.n_act):
         k = C.act[a]
-        if C.flags[k] & F_LIVE == 0:
+        if C.meta[k, M_FLAGS] & F_LIVE == 0:
             continue
         apply_rule(k, C, B, maxidx)

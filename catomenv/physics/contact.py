@@ -42,7 +42,33 @@ import numpy as np
 from numba import njit
 
 from ._jit import HOT, HOT_INLINE
-from .layout import F_BROKEN, F_LIVE
+from .layout import (
+    BD_MB,
+    BD_MT,
+    BD_Q0,
+    F_BROKEN,
+    F_LIVE,
+    M_ACTIVE,
+    M_FLAGS,
+    M_KIND,
+    M_PAIRKIND,
+    PT_ADHN,
+    PT_ADHS,
+    PT_IKN,
+    PT_IKR,
+    PT_IKS,
+    PT_IKTW,
+    PT_IRS,
+    PT_KN,
+    PT_KR,
+    PT_KS,
+    PT_KTW,
+    PT_MU,
+    ST_FN,
+    ST_FS,
+    ST_N,
+    ST_UN,
+)
 from .state import NO_BOND, STRONG
 
 _NO_BOND = int(NO_BOND)
@@ -285,47 +311,53 @@ def init_rotations(k, i, j, quat, C):
         quat[j, 2],
         quat[j, 3],
     )
-    C.q0[k, 0] = w
-    C.q0[k, 1] = x
-    C.q0[k, 2] = y
-    C.q0[k, 3] = z
+    bd = C.bond
+    bd[k, BD_Q0] = w
+    bd[k, BD_Q0 + 1] = x
+    bd[k, BD_Q0 + 2] = y
+    bd[k, BD_Q0 + 3] = z
 
 
 @njit(**ARR)
 def row_elastic_energy(k, C, P):
     """Elastic energy stored in contact row k, J (:func:`elastic_energy_terms`)."""
+    st = C.state
+    bd = C.bond
+    v = P.values
     c = C.cls[k]
-    fs2 = C.fs[k, 0] ** 2 + C.fs[k, 1] ** 2 + C.fs[k, 2] ** 2
-    mb2 = C.mb[k, 0] ** 2 + C.mb[k, 1] ** 2 + C.mb[k, 2] ** 2
+    fs2 = st[k, ST_FS] ** 2 + st[k, ST_FS + 1] ** 2 + st[k, ST_FS + 2] ** 2
+    mb2 = bd[k, BD_MB] ** 2 + bd[k, BD_MB + 1] ** 2 + bd[k, BD_MB + 2] ** 2
     return elastic_energy_terms(
-        C.fn[k], fs2, mb2, C.mt[k], P.ikn[c], P.iks[c], P.ikr[c], P.iktw[c]
-    )
+        st[k, ST_FN], fs2, mb2, bd[k, BD_MT], v[c, PT_IKN], v[c, PT_IKS], v[c, PT_IKR],
+        v[c, PT_IKTW],
+    )  # fmt: skip
 
 
 @njit(**ARR)
 def clear_contact(k, C):
     """Erase interaction k (Yade: Law2 returns false): no force, no bond, flags cleared."""
-    C.flags[k] = 0
-    C.kind[k] = _NO_BOND
+    C.meta[k, M_FLAGS] = 0
+    C.meta[k, M_KIND] = _NO_BOND
     for c in range(3):
-        C.fs[k, c] = 0.0
-    C.fn[k] = 0.0
+        C.state[k, ST_FS + c] = 0.0
+    C.state[k, ST_FN] = 0.0
     for c in range(3):
-        C.mb[k, c] = 0.0
-    C.mt[k] = 0.0
+        C.bond[k, BD_MB + c] = 0.0
+    C.bond[k, BD_MT] = 0.0
 
 
 @njit(**ARR)
 def start_contact(k, nx, ny, nz, C):
     """A fresh interaction: shear force zeroed, previous normal = current normal."""
-    C.flags[k] = F_LIVE
-    C.kind[k] = _NO_BOND
-    C.fs[k, 0] = 0.0
-    C.fs[k, 1] = 0.0
-    C.fs[k, 2] = 0.0
-    C.normal[k, 0] = nx
-    C.normal[k, 1] = ny
-    C.normal[k, 2] = nz
+    C.meta[k, M_FLAGS] = F_LIVE
+    C.meta[k, M_KIND] = _NO_BOND
+    st = C.state
+    st[k, ST_FS] = 0.0
+    st[k, ST_FS + 1] = 0.0
+    st[k, ST_FS + 2] = 0.0
+    st[k, ST_N] = nx
+    st[k, ST_N + 1] = ny
+    st[k, ST_N + 2] = nz
 
 
 @njit(**ARR)
@@ -338,13 +370,13 @@ def erase_contact(k, un, C, P):
     the last step, whose force is not applied any more). An unbonded contact that
     separates gives its normal energy back to the bodies (no loss).
     """
-    ikn = P.ikn[C.cls[k]]
-    fn_prev = C.fn[k]
+    ikn = P.values[C.cls[k], PT_IKN]
+    fn_prev = C.state[k, ST_FN]
     loss = row_elastic_energy(k, C, P) - 0.5 * fn_prev * fn_prev * ikn
-    if C.kind[k] != _NO_BOND:
-        loss += 0.5 * fn_prev * fn_prev * ikn + 0.5 * fn_prev * (un - C.un[k])
+    if C.meta[k, M_KIND] != _NO_BOND:
+        loss += 0.5 * fn_prev * fn_prev * ikn + 0.5 * fn_prev * (un - C.state[k, ST_UN])
     clear_contact(k, C)
-    C.un[k] = un
+    C.state[k, ST_UN] = un
     return loss
 
 
@@ -352,7 +384,7 @@ def erase_contact(k, un, C, P):
 def make_bond(k, kind, C, quat):
     """Make contact k cohesive with ``kind`` (Ip2 with setCohesionNow/initCohesion); a
     strong bond stores the zero of its bending/twist angles (initRotations). Fs is kept."""
-    C.kind[k] = kind
+    C.meta[k, M_KIND] = kind
     if kind == _STRONG:
         init_rotations(k, C.ids[k, 0], C.ids[k, 1], quat, C)
 
@@ -377,8 +409,8 @@ def needs_fixed_bond(flags, kind, pair_kind, has_active):
     )
 
 
-# ---------------------------------------------------------------------- the contact step
-@njit(**ARR)
+# ---------------------------------------------------------------------- the contact law
+@njit(**INL)
 def contact_row(k, C, P, B, dt, fric, frac, nbreak):
     """Law2_ScGeom6D_CohFrictPhys_CohesionMoment::go on row k, every case (fragile=True).
 
@@ -393,28 +425,32 @@ def contact_row(k, C, P, B, dt, fric, frac, nbreak):
       dissipation in its trapezoidal form); then Fn < 0 is dropped;
     * strong bonds add :func:`bond_moments`; the loads are :func:`contact_loads`.
 
-    The fix-up of the rare events (:func:`ordinary_row` handles the rest). Takes the
-    running (friction dissipation J, fracture loss J, bonds broken), so that the sums keep
-    the row order, and returns (the 9 loads of :func:`contact_loads`, fric, frac, nbreak).
+    The fix-up of the rare events (:func:`ordinary_row` does the rest). Takes the running
+    (friction dissipation J, fracture loss J, bonds broken), so that the sums keep the row
+    order, and returns (the 9 loads of :func:`contact_loads`, fric, frac, nbreak).
     """
     i = np.uint64(C.ids[k, 0])  # unsigned: no negative-index wraparound code
     j = np.uint64(C.ids[k, 1])
     c = np.uint64(C.cls[k])
+    v = P.values
+    st = C.state
+    bd = C.bond
     r1 = B.radius[i]
     r2 = B.radius[j]
     pos = B.pos
     nx, ny, nz, dist, un = sphere_geometry(
         pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], r1, r2
     )
-    if C.flags[k] & F_LIVE == 0:
+    if C.meta[k, M_FLAGS] & F_LIVE == 0:
         if un < 0.0:
             return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, fric, frac, nbreak
         start_contact(k, nx, ny, nz, C)
-    if needs_fixed_bond(C.flags[k], C.kind[k], C.pair_kind[k], C.has_active[k]):
-        make_bond(k, C.pair_kind[k], C, B.quat)  # fixed pair: Sec. 3.3
-    kind = C.kind[k]
-    fn = P.kn[c] * un
-    adh_n = P.adhn[c] if kind != _NO_BOND else 0.0
+    m = C.meta
+    if needs_fixed_bond(m[k, M_FLAGS], m[k, M_KIND], m[k, M_PAIRKIND], m[k, M_ACTIVE]):
+        make_bond(k, m[k, M_PAIRKIND], C, B.quat)  # fixed pair: Sec. 3.3
+    kind = m[k, M_KIND]
+    fn = v[c, PT_KN] * un
+    adh_n = v[c, PT_ADHN] if kind != _NO_BOND else 0.0
     if -fn > adh_n:
         if kind != _NO_BOND:
             nbreak += 1
@@ -427,24 +463,24 @@ def contact_row(k, C, P, B, dt, fric, frac, nbreak):
     w2y = B.angvel[j, 1]
     w2z = B.angvel[j, 2]
     fsx, fsy, fsz = rotate_shear(
-        C.fs[k, 0], C.fs[k, 1], C.fs[k, 2], C.normal[k, 0], C.normal[k, 1], C.normal[k, 2],
-        nx, ny, nz, w1x + w2x, w1y + w2y, w1z + w2z, dt,
+        st[k, ST_FS], st[k, ST_FS + 1], st[k, ST_FS + 2], st[k, ST_N], st[k, ST_N + 1],
+        st[k, ST_N + 2], nx, ny, nz, w1x + w2x, w1y + w2y, w1z + w2z, dt,
     )  # fmt: skip
     vel = B.vel
-    alpha = incident_alpha(un * P.irs[c])
+    alpha = incident_alpha(un * v[c, PT_IRS])
     ux, uy, uz = shear_increment(
         vel[j, 0] - vel[i, 0], vel[j, 1] - vel[i, 1], vel[j, 2] - vel[i, 2],
         w1x, w1y, w1z, w2x, w2y, w2z, r1, r2, alpha, nx, ny, nz, dt,
     )  # fmt: skip
-    ks = P.ks[c]
+    ks = v[c, PT_KS]
     px = fsx  # previous shear force, rotated into the current frame
     py = fsy
     pz = fsz
     fsx -= ks * ux
     fsy -= ks * uy
     fsz -= ks * uz
-    mu = P.mu[c]
-    max_fs = (P.adhs[c] if kind != _NO_BOND else 0.0) + fn * mu
+    mu = v[c, PT_MU]
+    max_fs = (v[c, PT_ADHS] if kind != _NO_BOND else 0.0) + fn * mu
     if max_fs < 0.0:
         max_fs = 0.0
     fs2 = fsx * fsx + fsy * fsy + fsz * fsz
@@ -452,16 +488,16 @@ def contact_row(k, C, P, B, dt, fric, frac, nbreak):
         broke = kind != _NO_BOND
         if broke:  # SetBreakingState; the moment springs' energy is released
             kind = _NO_BOND
-            C.kind[k] = _NO_BOND
-            C.flags[k] |= F_BROKEN
+            m[k, M_KIND] = _NO_BOND
+            m[k, M_FLAGS] |= F_BROKEN
             nbreak += 1
             max_fs = max(0.0, fn * mu)
-            mb2 = C.mb[k, 0] ** 2 + C.mb[k, 1] ** 2 + C.mb[k, 2] ** 2
-            frac += 0.5 * (mb2 * P.ikr[c] + C.mt[k] ** 2 * P.iktw[c])
-            C.mb[k, 0] = 0.0
-            C.mb[k, 1] = 0.0
-            C.mb[k, 2] = 0.0
-            C.mt[k] = 0.0
+            mb2 = bd[k, BD_MB] ** 2 + bd[k, BD_MB + 1] ** 2 + bd[k, BD_MB + 2] ** 2
+            frac += 0.5 * (mb2 * v[c, PT_IKR] + bd[k, BD_MT] ** 2 * v[c, PT_IKTW])
+            bd[k, BD_MB] = 0.0
+            bd[k, BD_MB + 1] = 0.0
+            bd[k, BD_MB + 2] = 0.0
+            bd[k, BD_MT] = 0.0
         scale = max_fs / math.sqrt(fs2)
         tx = fsx
         ty = fsy
@@ -474,7 +510,7 @@ def contact_row(k, C, P, B, dt, fric, frac, nbreak):
         # energy when a bond breaks and the force drops to the friction limit
         d = (
             0.5
-            * P.iks[c]
+            * v[c, PT_IKS]
             * ((tx - fsx) * (fsx + px) + (ty - fsy) * (fsy + py) + (tz - fsz) * (fsz + pz))
         )
         if broke:
@@ -482,16 +518,16 @@ def contact_row(k, C, P, B, dt, fric, frac, nbreak):
         else:
             fric += d
         if fn < 0.0:
-            frac += 0.5 * fn * fn * P.ikn[c]
+            frac += 0.5 * fn * fn * v[c, PT_IKN]
             fn = 0.0
-    C.fs[k, 0] = fsx
-    C.fs[k, 1] = fsy
-    C.fs[k, 2] = fsz
-    C.normal[k, 0] = nx
-    C.normal[k, 1] = ny
-    C.normal[k, 2] = nz
-    C.fn[k] = fn
-    C.un[k] = un
+    st[k, ST_FS] = fsx
+    st[k, ST_FS + 1] = fsy
+    st[k, ST_FS + 2] = fsz
+    st[k, ST_N] = nx
+    st[k, ST_N + 1] = ny
+    st[k, ST_N + 2] = nz
+    st[k, ST_FN] = fn
+    st[k, ST_UN] = un
     mx = 0.0
     my = 0.0
     mz = 0.0
@@ -499,14 +535,14 @@ def contact_row(k, C, P, B, dt, fric, frac, nbreak):
         quat = B.quat
         mbx, mby, mbz, mt = bond_moments(
             quat[i, 0], quat[i, 1], quat[i, 2], quat[i, 3],
-            C.q0[k, 0], C.q0[k, 1], C.q0[k, 2], C.q0[k, 3],
+            bd[k, BD_Q0], bd[k, BD_Q0 + 1], bd[k, BD_Q0 + 2], bd[k, BD_Q0 + 3],
             quat[j, 0], quat[j, 1], quat[j, 2], quat[j, 3],
-            nx, ny, nz, P.kr[c], P.ktw[c],
+            nx, ny, nz, v[c, PT_KR], v[c, PT_KTW],
         )  # fmt: skip
-        C.mb[k, 0] = mbx
-        C.mb[k, 1] = mby
-        C.mb[k, 2] = mbz
-        C.mt[k] = mt
+        bd[k, BD_MB] = mbx
+        bd[k, BD_MB + 1] = mby
+        bd[k, BD_MB + 2] = mbz
+        bd[k, BD_MT] = mt
         mx = mbx + mt * nx
         my = mby + mt * ny
         mz = mbz + mt * nz
@@ -518,7 +554,7 @@ def contact_row(k, C, P, B, dt, fric, frac, nbreak):
 
 @njit(**INL)
 def ordinary_row(k, i, j, c, nx, ny, nz, un, r1, r2, C, P, B, dt):
-    """The ordinary update of live row k: no new bond, no erasure, no sliding, small
+    """The ordinary update of live row k: no new bond, no erasure, no sliding, a small
     rotation and overlap. Straight-line code but for the strong-bond moments.
 
     The same scalar functions as :func:`contact_row`, in the same order: Fn = kn un, Fs
@@ -530,11 +566,15 @@ def ordinary_row(k, i, j, c, nx, ny, nz, un, r1, r2, C, P, B, dt):
     |Fs| > maxFs, |un|/(R1+R2) >= SMALL_OVERLAP, a rotation with |v|^2 >= SMALL_ANGLE2);
     the row's state is written only when it is not special.
     """
-    flags = C.flags[k]
-    kind = C.kind[k]
+    m = C.meta
+    st = C.state
+    bd = C.bond
+    v = P.values
+    flags = m[k, M_FLAGS]
+    kind = m[k, M_KIND]
     bonded = kind != _NO_BOND
-    fn = P.kn[c] * un
-    adh_n = P.adhn[c] if bonded else 0.0
+    fn = v[c, PT_KN] * un
+    adh_n = v[c, PT_ADHN] if bonded else 0.0
     angvel = B.angvel
     vel = B.vel
     w1x = angvel[i, 0]
@@ -544,19 +584,19 @@ def ordinary_row(k, i, j, c, nx, ny, nz, un, r1, r2, C, P, B, dt):
     w2y = angvel[j, 1]
     w2z = angvel[j, 2]
     fsx, fsy, fsz = rotate_shear(
-        C.fs[k, 0], C.fs[k, 1], C.fs[k, 2], C.normal[k, 0], C.normal[k, 1], C.normal[k, 2],
-        nx, ny, nz, w1x + w2x, w1y + w2y, w1z + w2z, dt,
+        st[k, ST_FS], st[k, ST_FS + 1], st[k, ST_FS + 2], st[k, ST_N], st[k, ST_N + 1],
+        st[k, ST_N + 2], nx, ny, nz, w1x + w2x, w1y + w2y, w1z + w2z, dt,
     )  # fmt: skip
-    x = un * P.irs[c]
+    x = un * v[c, PT_IRS]
     ux, uy, uz = shear_increment(
         vel[j, 0] - vel[i, 0], vel[j, 1] - vel[i, 1], vel[j, 2] - vel[i, 2],
         w1x, w1y, w1z, w2x, w2y, w2z, r1, r2, alpha_series(x), nx, ny, nz, dt,
     )  # fmt: skip
-    ks = P.ks[c]
+    ks = v[c, PT_KS]
     fsx -= ks * ux
     fsy -= ks * uy
     fsz -= ks * uz
-    max_fs = (P.adhs[c] if bonded else 0.0) + fn * P.mu[c]
+    max_fs = (v[c, PT_ADHS] if bonded else 0.0) + fn * v[c, PT_MU]
     if max_fs < 0.0:
         max_fs = 0.0
     fs2 = fsx * fsx + fsy * fsy + fsz * fsz
@@ -570,34 +610,36 @@ def ordinary_row(k, i, j, c, nx, ny, nz, un, r1, r2, C, P, B, dt):
         q = B.quat
         dw, dx, dy, dz = relative_rotation(
             q[i, 0], q[i, 1], q[i, 2], q[i, 3],
-            C.q0[k, 0], C.q0[k, 1], C.q0[k, 2], C.q0[k, 3],
+            bd[k, BD_Q0], bd[k, BD_Q0 + 1], bd[k, BD_Q0 + 2], bd[k, BD_Q0 + 3],
             q[j, 0], q[j, 1], q[j, 2], q[j, 3],
         )  # fmt: skip
         nv2 = dx * dx + dy * dy + dz * dz
         rx, ry, rz = scaled_axis(dw, dx, dy, dz, small_angle_factor(nv2))
-        mbx, mby, mbz, mt = moments_of_rotation(rx, ry, rz, nx, ny, nz, P.kr[c], P.ktw[c])
+        mbx, mby, mbz, mt = moments_of_rotation(
+            rx, ry, rz, nx, ny, nz, v[c, PT_KR], v[c, PT_KTW]
+        )
         large = nv2 >= SMALL_ANGLE2
     special = (
         (-fn > adh_n)
         | (fs2 > max_fs * max_fs)
-        | needs_fixed_bond(flags, kind, C.pair_kind[k], C.has_active[k])
+        | needs_fixed_bond(flags, kind, m[k, M_PAIRKIND], m[k, M_ACTIVE])
         | (abs(x) >= SMALL_OVERLAP)
         | large
     )
     if not special:
-        C.fs[k, 0] = fsx
-        C.fs[k, 1] = fsy
-        C.fs[k, 2] = fsz
-        C.normal[k, 0] = nx
-        C.normal[k, 1] = ny
-        C.normal[k, 2] = nz
-        C.fn[k] = fn
-        C.un[k] = un
+        st[k, ST_FS] = fsx
+        st[k, ST_FS + 1] = fsy
+        st[k, ST_FS + 2] = fsz
+        st[k, ST_N] = nx
+        st[k, ST_N + 1] = ny
+        st[k, ST_N + 2] = nz
+        st[k, ST_FN] = fn
+        st[k, ST_UN] = un
         if strong:
-            C.mb[k, 0] = mbx
-            C.mb[k, 1] = mby
-            C.mb[k, 2] = mbz
-            C.mt[k] = mt
+            bd[k, BD_MB] = mbx
+            bd[k, BD_MB + 1] = mby
+            bd[k, BD_MB + 2] = mbz
+            bd[k, BD_MT] = mt
     mx = mbx + mt * nx
     my = mby + mt * ny
     mz = mbz + mt * nz
@@ -607,40 +649,38 @@ def ordinary_row(k, i, j, c, nx, ny, nz, un, r1, r2, C, P, B, dt):
     return special, f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z
 
 
-@njit(**INL)
-def contact_segment(b, C, P, B, S, dt, fric, frac, nbreak):
-    """Law2_ScGeom6D_CohFrictPhys_CohesionMoment::go on the rows of body b (those with
-    i = b, ``C.row_start[b]`` to ``C.row_start[b+1]``), and body b's contact loads.
+@njit(**ARR)
+def contact_forces(C, P, B, dt):
+    """Law2_ScGeom6D_CohFrictPhys_CohesionMoment::go on every row, and the contact loads on
+    the bodies (``B.contact_force``, ``B.contact_torque``; Yade's ForceResetter first).
 
-    Each row takes :func:`ordinary_row`, or :func:`contact_row` when it is an event (a
-    non-live row with un >= 0, or a special live row); a non-live row with un < 0 loads
-    nothing. Row k's loads go to body b in registers and to body j > b in
-    ``S.j_loads[j]``; body b's loads are ``S.j_loads[b]`` (its rows as body j, all in
-    earlier segments) plus its own rows', in row order: the per-body reduction, in the
-    order of a loop that adds each row's loads to both bodies as it goes (so the sums
-    are bit-identical to it). ``S.j_loads[b]`` is zeroed for the next step.
-    Returns (force x, y, z N, torque x, y, z N m on body b, fric, frac, nbreak) with the
-    running friction dissipation (J), fracture loss (J) and number of bonds broken.
+    Per row: :func:`sphere_geometry`; a non-live row with un < 0 is skipped; a live row
+    takes :func:`ordinary_row`, and a row that needs more (a non-live row with un >= 0, a
+    special live row) takes :func:`contact_row`, the fix-up of the rare events, out of
+    line; then -(Fn n + Fs) and the torques are added to body i and the opposite force to
+    body j, in row order (Yade's sign conventions, module docstring). Returns (friction
+    dissipation J, fracture loss J, number of bonds broken).
     """
+    fc = B.contact_force
+    tc = B.contact_torque
+    for b in range(fc.shape[0]):
+        for c in range(3):
+            fc[b, c] = 0.0
+            tc[b, c] = 0.0
+    fric = 0.0
+    frac = 0.0
+    nbreak = 0
     pos = B.pos
-    jl = S.j_loads
-    fx = jl[b, 0]
-    fy = jl[b, 1]
-    fz = jl[b, 2]
-    tx = jl[b, 3]
-    ty = jl[b, 4]
-    tz = jl[b, 5]
-    for c in range(6):
-        jl[b, c] = 0.0
-    i = np.uint64(b)
-    r1 = B.radius[i]
-    for k in range(C.row_start[b], C.row_start[b + 1]):
+    radius = B.radius
+    for k in range(C.n):
+        i = np.uint64(C.ids[k, 0])
         j = np.uint64(C.ids[k, 1])
-        r2 = B.radius[j]
+        r1 = radius[i]
+        r2 = radius[j]
         nx, ny, nz, dist, un = sphere_geometry(
             pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], r1, r2
         )
-        if C.flags[k] & F_LIVE:
+        if C.meta[k, M_FLAGS] & F_LIVE:
             special, f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z = ordinary_row(
                 k, i, j, np.uint64(C.cls[k]), nx, ny, nz, un, r1, r2, C, P, B, dt
             )
@@ -652,37 +692,16 @@ def contact_segment(b, C, P, B, S, dt, fric, frac, nbreak):
             f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z, fric, frac, nbreak = contact_row(
                 k, C, P, B, dt, fric, frac, nbreak
             )
-        fx += f1x
-        fy += f1y
-        fz += f1z
-        tx += t1x
-        ty += t1y
-        tz += t1z
-        jl[j, 0] -= f1x
-        jl[j, 1] -= f1y
-        jl[j, 2] -= f1z
-        jl[j, 3] += t2x
-        jl[j, 4] += t2y
-        jl[j, 5] += t2z
-    return fx, fy, fz, tx, ty, tz, fric, frac, nbreak
-
-
-@njit(**ARR)
-def contact_block(b0, b1, C, P, B, S, dt, fric, frac, nbreak):
-    """:func:`contact_segment` of bodies b0 .. b1-1 in order; their contact loads go to
-    ``B.contact_force`` and ``B.contact_torque``. Returns the running (fric J, frac J,
-    nbreak). One call per block of bodies keeps Numba's call overhead (every array of
-    every group is an argument) off the per-body cost."""
-    fc = B.contact_force
-    tc = B.contact_torque
-    for b in range(b0, b1):
-        fx, fy, fz, tx, ty, tz, fric, frac, nbreak = contact_segment(
-            b, C, P, B, S, dt, fric, frac, nbreak
-        )
-        fc[b, 0] = fx
-        fc[b, 1] = fy
-        fc[b, 2] = fz
-        tc[b, 0] = tx
-        tc[b, 1] = ty
-        tc[b, 2] = tz
+        fc[i, 0] += f1x
+        fc[i, 1] += f1y
+        fc[i, 2] += f1z
+        fc[j, 0] -= f1x
+        fc[j, 1] -= f1y
+        fc[j, 2] -= f1z
+        tc[i, 0] += t1x
+        tc[i, 1] += t1y
+        tc[i, 2] += t1z
+        tc[j, 0] += t2x
+        tc[j, 1] += t2y
+        tc[j, 2] += t2z
     return fric, frac, nbreak

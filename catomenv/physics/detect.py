@@ -7,10 +7,9 @@ initial rotations, broken flag) survives; live rows that fell out of range are k
 never dropped. Rebuilds are triggered by the integrator when some body moved more than
 skin/2 since the last build (see :func:`catomenv.physics.integrate.integrate`).
 
-A rebuild also makes the segment of each body (its rows as body i, :func:`segment_starts`)
-and the list of rows with an active module, and gives each new
-row its pair class (the constants of :class:`catomenv.physics.groups.PairTable`, shared by
-all rows with bit-identical constants).
+A rebuild also makes the list of rows with an active module and gives each new row its
+pair class (the constants of :class:`catomenv.physics.groups.PairTable`, shared by all
+rows with bit-identical constants).
 """
 
 from __future__ import annotations
@@ -23,7 +22,30 @@ from numba.typed import Dict
 
 from .contact import pair_stiffness
 from .groups import Contacts, PairTable
-from .layout import F_LIVE
+from .layout import (
+    BD_Q0,
+    F_LIVE,
+    M_ACTIVE,
+    M_FLAGS,
+    M_KIND,
+    M_PAIRKIND,
+    NBD,
+    NMETA,
+    NPAIR,
+    NST,
+    PT_ADHN,
+    PT_ADHS,
+    PT_IKN,
+    PT_IKR,
+    PT_IKS,
+    PT_IKTW,
+    PT_IRS,
+    PT_KN,
+    PT_KR,
+    PT_KS,
+    PT_KTW,
+    PT_MU,
+)
 from .state import ACTIVE, NO_BOND
 
 _ACTIVE = int(ACTIVE)
@@ -139,8 +161,6 @@ def candidate_pairs(pos, radius, skin):
     return pi, pj, cnt
 
 
-#: number of constants of a pair class (the fields of PairTable after ``n``)
-NPAIR = 12
 #: key type of the pair-class index: the bit patterns of the NPAIR constants
 PAIR_KEY = types.UniTuple(types.int64, NPAIR)
 
@@ -152,8 +172,8 @@ def new_pair_index():
 
 @njit(cache=True, error_model="numpy")
 def pair_constants(i, j, M, radius, out):
-    """The contact constants of bodies i and j, in the PairTable field order, into out
-    (NPAIR,): stiffnesses (:func:`pair_stiffness`), mu, the adhesions Cn min(R1,R2)^2,
+    """The contact constants of bodies i and j into out (NPAIR,), columns PT_*:
+    stiffnesses (:func:`pair_stiffness`), mu, the adhesions Cn min(R1,R2)^2 and
     Cs min(R1,R2)^2 (N), inverse stiffnesses (0 for a zero stiffness), 1/(R1 + R2)."""
     ma = M.material[i]
     mb = M.material[j]
@@ -170,18 +190,18 @@ def pair_constants(i, j, M, radius, out):
         M.alpha_ktw,
     )
     rmin2 = min(radius[i], radius[j]) ** 2
-    out[0] = kn
-    out[1] = ks
-    out[2] = kr
-    out[3] = ktw
-    out[4] = mu
-    out[5] = M.normal_strength[ma, mb] * rmin2
-    out[6] = M.shear_strength[ma, mb] * rmin2
-    out[7] = 1.0 / kn if kn > 0.0 else 0.0
-    out[8] = 1.0 / ks if ks > 0.0 else 0.0
-    out[9] = 1.0 / kr if kr > 0.0 else 0.0
-    out[10] = 1.0 / ktw if ktw > 0.0 else 0.0
-    out[11] = 1.0 / (radius[i] + radius[j])
+    out[PT_KN] = kn
+    out[PT_KS] = ks
+    out[PT_KR] = kr
+    out[PT_KTW] = ktw
+    out[PT_MU] = mu
+    out[PT_ADHN] = M.normal_strength[ma, mb] * rmin2
+    out[PT_ADHS] = M.shear_strength[ma, mb] * rmin2
+    out[PT_IKN] = 1.0 / kn if kn > 0.0 else 0.0
+    out[PT_IKS] = 1.0 / ks if ks > 0.0 else 0.0
+    out[PT_IKR] = 1.0 / kr if kr > 0.0 else 0.0
+    out[PT_IKTW] = 1.0 / ktw if ktw > 0.0 else 0.0
+    out[PT_IRS] = 1.0 / (radius[i] + radius[j])
 
 
 @njit(cache=True, error_model="numpy")
@@ -204,68 +224,21 @@ def pair_class(vals, table, count, index):
 
 
 @njit(cache=True, error_model="numpy")
-def pair_table(table, count):
-    """A PairTable of the first ``count`` rows of ``table`` (NPAIR columns)."""
-    t = table[:count]
-    return PairTable(
-        count,
-        t[:, 0].copy(),
-        t[:, 1].copy(),
-        t[:, 2].copy(),
-        t[:, 3].copy(),
-        t[:, 4].copy(),
-        t[:, 5].copy(),
-        t[:, 6].copy(),
-        t[:, 7].copy(),
-        t[:, 8].copy(),
-        t[:, 9].copy(),
-        t[:, 10].copy(),
-        t[:, 11].copy(),
-    )
-
-
-@njit(cache=True, error_model="numpy")
-def table_of(P):
-    """The (max(P.n, 1), NPAIR) array of a PairTable's constants (inverse of pair_table)."""
-    t = np.zeros((max(P.n, 1), NPAIR))
-    for c in range(P.n):
-        t[c, 0] = P.kn[c]
-        t[c, 1] = P.ks[c]
-        t[c, 2] = P.kr[c]
-        t[c, 3] = P.ktw[c]
-        t[c, 4] = P.mu[c]
-        t[c, 5] = P.adhn[c]
-        t[c, 6] = P.adhs[c]
-        t[c, 7] = P.ikn[c]
-        t[c, 8] = P.iks[c]
-        t[c, 9] = P.ikr[c]
-        t[c, 10] = P.iktw[c]
-        t[c, 11] = P.irs[c]
-    return t
-
-
-@njit(cache=True, error_model="numpy")
 def init_pair_row(k, i, j, cls, C, role, M):
     """Fill a fresh row: ids, pair class, the bond kind the MaterialTable allows, whether
     an active module takes part; no interaction yet (zero state, identity rotation)."""
     C.ids[k, 0] = i
     C.ids[k, 1] = j
     C.cls[k] = cls
-    C.flags[k] = 0
-    C.kind[k] = _NO_BOND
-    C.pair_kind[k] = M.bond[M.material[i], M.material[j]]
-    C.has_active[k] = 1 if (role[i] == _ACTIVE or role[j] == _ACTIVE) else 0
-    for c in range(3):
-        C.fs[k, c] = 0.0
-        C.normal[k, c] = 0.0
-        C.mb[k, c] = 0.0
-    C.fn[k] = 0.0
-    C.un[k] = 0.0
-    C.mt[k] = 0.0
-    C.q0[k, 0] = 1.0
-    C.q0[k, 1] = 0.0
-    C.q0[k, 2] = 0.0
-    C.q0[k, 3] = 0.0
+    C.meta[k, M_FLAGS] = 0
+    C.meta[k, M_KIND] = _NO_BOND
+    C.meta[k, M_PAIRKIND] = M.bond[M.material[i], M.material[j]]
+    C.meta[k, M_ACTIVE] = 1 if (role[i] == _ACTIVE or role[j] == _ACTIVE) else 0
+    for c in range(NST):
+        C.state[k, c] = 0.0
+    for c in range(NBD):
+        C.bond[k, c] = 0.0
+    C.bond[k, BD_Q0] = 1.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -274,19 +247,12 @@ def copy_row(a, old, k, C):
     C.ids[k, 0] = old.ids[a, 0]
     C.ids[k, 1] = old.ids[a, 1]
     C.cls[k] = old.cls[a]
-    C.flags[k] = old.flags[a]
-    C.kind[k] = old.kind[a]
-    C.pair_kind[k] = old.pair_kind[a]
-    C.has_active[k] = old.has_active[a]
-    for c in range(3):
-        C.fs[k, c] = old.fs[a, c]
-        C.normal[k, c] = old.normal[a, c]
-        C.mb[k, c] = old.mb[a, c]
-    C.fn[k] = old.fn[a]
-    C.un[k] = old.un[a]
-    C.mt[k] = old.mt[a]
-    for c in range(4):
-        C.q0[k, c] = old.q0[a, c]
+    for c in range(NMETA):
+        C.meta[k, c] = old.meta[a, c]
+    for c in range(NST):
+        C.state[k, c] = old.state[a, c]
+    for c in range(NBD):
+        C.bond[k, c] = old.bond[a, c]
 
 
 @njit(cache=True, error_model="numpy")
@@ -297,47 +263,26 @@ def empty_contacts(cap, n_bodies):
         0,
         np.zeros((cap, 2), dtype=np.int32),
         np.zeros(cap, dtype=np.int32),
-        np.zeros(cap, dtype=np.int8),
-        np.zeros(cap, dtype=np.int8),
-        np.zeros(cap, dtype=np.int8),
-        np.zeros(cap, dtype=np.int8),
-        np.zeros((cap, 3)),
-        np.zeros((cap, 3)),
-        np.zeros(cap),
-        np.zeros(cap),
-        np.zeros((cap, 4)),
-        np.zeros((cap, 3)),
-        np.zeros(cap),
+        np.zeros((cap, NMETA), dtype=np.int8),
+        np.zeros((cap, NST)),
+        np.zeros((cap, NBD)),
         np.zeros(1, dtype=np.int64),
         0,
-        np.zeros(n_bodies + 1, dtype=np.int64),
         np.zeros((n_bodies, 3)),
     )
 
 
 @njit(cache=True, error_model="numpy")
-def segment_starts(ids, nc, n_bodies):
-    """(N+1,) first row of each body's segment: rows with i = b are start[b] to
-    start[b+1] - 1 (rows sorted by (i, j))."""
-    start = np.zeros(n_bodies + 1, dtype=np.int64)
-    for k in range(nc):
-        start[ids[k, 0] + 1] += 1
-    for b in range(n_bodies):
-        start[b + 1] += start[b]
-    return start
-
-
-@njit(cache=True, error_model="numpy")
-def active_rows(has_active, nc):
+def active_rows(meta, nc):
     """The rows with an active module (at least one entry allocated), and their number."""
     n_act = 0
     for k in range(nc):
-        if has_active[k]:
+        if meta[k, M_ACTIVE]:
             n_act += 1
     act = np.empty(max(n_act, 1), dtype=np.int64)
     n_act = 0
     for k in range(nc):
-        if has_active[k]:
+        if meta[k, M_ACTIVE]:
             act[n_act] = k
             n_act += 1
     return act, n_act
@@ -398,11 +343,11 @@ def rebuild(B, M, old, P, index, min_capacity):
             total += 1
             a += 1
         else:
-            if old.flags[b] & F_LIVE:
+            if old.meta[b, M_FLAGS] & F_LIVE:
                 total += 1
             b += 1
     C = empty_contacts(max(total, min_capacity, 1), n)
-    table = table_of(P)
+    table = P.values.copy()
     count = P.n
     vals = np.empty(NPAIR)
     k = 0
@@ -411,7 +356,7 @@ def rebuild(B, M, old, P, index, min_capacity):
     while a < cnt or b < nc_old:
         ka = pi[a] * n + pj[a] if a < cnt else 1 << 62
         kb = np.int64(oi[b, 0]) * n + oi[b, 1] if b < nc_old else 1 << 62
-        if ka == kb or (ka > kb and old.flags[b] & F_LIVE):
+        if ka == kb or (ka > kb and old.meta[b, M_FLAGS] & F_LIVE):
             copy_row(b, old, k, C)
             k += 1
             b += 1
@@ -425,9 +370,6 @@ def rebuild(B, M, old, P, index, min_capacity):
             a += 1
         else:
             b += 1
-    act, n_act = active_rows(C.has_active, k)
-    C = Contacts(
-        k, C.ids, C.cls, C.flags, C.kind, C.pair_kind, C.has_active, C.fs, C.normal, C.fn,
-        C.un, C.q0, C.mb, C.mt, act, n_act, segment_starts(C.ids, k, n), pos.copy(),
-    )  # fmt: skip
-    return C, pair_table(table, count)
+    act, n_act = active_rows(C.meta, k)
+    C = Contacts(k, C.ids, C.cls, C.meta, C.state, C.bond, act, n_act, pos.copy())
+    return C, PairTable(count, table)

@@ -23,8 +23,17 @@ from .layout import (
     A_FRIC,
     A_KIN,
     A_TORQUE,
+    BD_MB,
+    BD_MT,
     EN_VPREV,
     F_LIVE,
+    M_FLAGS,
+    PT_IKN,
+    PT_IKR,
+    PT_IKS,
+    PT_IKTW,
+    ST_FN,
+    ST_FS,
 )
 
 
@@ -62,7 +71,7 @@ def live_elastic_energy(C, P, dynamic, dynamic_only):
     least one dynamic body (the springs between two kinematic bodies act on nothing)."""
     e = 0.0
     for k in range(C.n):
-        if C.flags[k] & F_LIVE == 0:
+        if C.meta[k, M_FLAGS] & F_LIVE == 0:
             continue
         if dynamic_only and not (dynamic[C.ids[k, 0]] or dynamic[C.ids[k, 1]]):
             continue
@@ -78,14 +87,17 @@ def elastic_parts(C, P):
     es = 0.0
     eb = 0.0
     et = 0.0
+    st = C.state
+    bd = C.bond
+    v = P.values
     for k in range(C.n):
         c = C.cls[k]
-        fs2 = C.fs[k, 0] ** 2 + C.fs[k, 1] ** 2 + C.fs[k, 2] ** 2
-        mb2 = C.mb[k, 0] ** 2 + C.mb[k, 1] ** 2 + C.mb[k, 2] ** 2
-        en += elastic_energy_terms(C.fn[k], 0.0, 0.0, 0.0, P.ikn[c], 0.0, 0.0, 0.0)
-        es += elastic_energy_terms(0.0, fs2, 0.0, 0.0, 0.0, P.iks[c], 0.0, 0.0)
-        eb += elastic_energy_terms(0.0, 0.0, mb2, 0.0, 0.0, 0.0, P.ikr[c], 0.0)
-        et += elastic_energy_terms(0.0, 0.0, 0.0, C.mt[k], 0.0, 0.0, 0.0, P.iktw[c])
+        fs2 = st[k, ST_FS] ** 2 + st[k, ST_FS + 1] ** 2 + st[k, ST_FS + 2] ** 2
+        mb2 = bd[k, BD_MB] ** 2 + bd[k, BD_MB + 1] ** 2 + bd[k, BD_MB + 2] ** 2
+        en += elastic_energy_terms(st[k, ST_FN], 0.0, 0.0, 0.0, v[c, PT_IKN], 0.0, 0.0, 0.0)
+        es += elastic_energy_terms(0.0, fs2, 0.0, 0.0, 0.0, v[c, PT_IKS], 0.0, 0.0)
+        eb += elastic_energy_terms(0.0, 0.0, mb2, 0.0, 0.0, 0.0, v[c, PT_IKR], 0.0)
+        et += elastic_energy_terms(0.0, 0.0, 0.0, bd[k, BD_MT], 0.0, 0.0, 0.0, v[c, PT_IKTW])
     return en, es, eb, et
 
 

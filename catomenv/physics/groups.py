@@ -13,10 +13,10 @@ the integer fields of :class:`Contacts` change only when the Verlet list is rebu
 makes a new :class:`Contacts`.
 
 Sizes of a contact row (what the contact law streams per update): 8 B ids, 4 B pair class,
-4 B flags/kinds, 64 B of interaction state (Fs, previous normal, Fn, un) and 64 B of
-strong-bond state (initial rotation, moments; read only for strong bonds): 144 B, against
-272 B when every row carried its own copy of the 12 pair constants and 48 B of int64
-bookkeeping. The per-pair constants live once per pair class in :class:`PairTable`.
+4 B flags and kinds, 64 B of interaction state (Fs, normal, Fn, un: one cache line) and
+64 B of strong-bond state (initial rotation, moments; read only for strong bonds): 144 B,
+against 272 B when every row carried its own copy of the 12 pair constants and 48 B of
+int64 bookkeeping. The per-pair constants live once per pair class in :class:`PairTable`.
 """
 
 from __future__ import annotations
@@ -63,73 +63,49 @@ class Contacts(NamedTuple):
     """The Verlet list and the state of its interactions (one row per candidate pair).
 
     Rows are sorted by (i, j), i < j. A row is *live* when the interaction exists (Yade:
-    ``I->isReal()``); a non-live row is a candidate pair within the Verlet skin.
+    ``I->isReal()``); a non-live row is a candidate pair within the Verlet skin. Columns
+    of the packed arrays: :mod:`catomenv.physics.layout`.
 
     n : int, rows in use (``ids.shape[0]`` is the capacity);
-    ids (C,2) int32, body ids i < j (body 1, body 2 of Yade's conventions);
-    cls (C,) int32, pair class: row of :class:`PairTable` with this pair's constants;
-    flags (C,) int8, bit mask F_LIVE | F_BROKEN (:mod:`catomenv.physics.layout`);
-    kind (C,) int8, current bond NO_BOND / WEAK / STRONG;
-    pair_kind (C,) int8, bond kind the MaterialTable allows for the pair;
-    has_active (C,) int8, 1 if i or j is an ACTIVE module (the index rule applies);
-    fs (C,3) N, shear force Fs (Yade ``phys->shearForce``);
-    normal (C,3) -, contact normal of the last evaluation (ScGeom::normal, from i to j);
-    fn (C,) N, normal force, > 0 in compression;
-    un (C,) m, overlap R1 + R2 - |d| (penetrationDepth) of the last evaluation;
-    q0 (C,4) -, initial relative orientation conj(q1_0) q2_0 of a strong bond
-    (ScGeom6D::initRotations);
-    mb (C,3) N m, bending moment; mt (C,) N m, twist moment along the normal;
-    act (A,) int64, the rows with an active module (``n_act`` in use);
-    n_act : int;
-    row_start (N+1,) int64, the rows with i = b are ``row_start[b]`` to
-    ``row_start[b+1] - 1`` (the *segment* of body b);
+    ids (C,2) int32, body ids i < j (body 1 and body 2 of Yade's conventions);
+    cls (C,) int32, pair class: the row of ``PairTable.values`` with the pair's constants;
+    meta (C,4) int8: M_FLAGS bit mask F_LIVE | F_BROKEN, M_KIND current bond NO_BOND /
+    WEAK / STRONG, M_PAIRKIND the bond kind the MaterialTable allows, M_ACTIVE 1 if i or j
+    is an ACTIVE module;
+    state (C,8) float64: ST_FS shear force Fs (3) N, ST_N contact normal of the last
+    evaluation (3, from i to j), ST_FN normal force N (> 0 compression), ST_UN overlap
+    R1 + R2 - |d| m;
+    bond (C,8) float64: BD_Q0 initial relative orientation conj(q1_0) q2_0 of a strong
+    bond (4), BD_MB bending moment (3) N m, BD_MT twist moment along the normal N m (zero
+    unless the row is a strong bond);
+    act (A,) int64, the rows with an active module (``n_act`` in use); n_act : int;
     pos_build (N,3) m, body positions at the last Verlet build.
     """
 
     n: int
     ids: np.ndarray
     cls: np.ndarray
-    flags: np.ndarray
-    kind: np.ndarray
-    pair_kind: np.ndarray
-    has_active: np.ndarray
-    fs: np.ndarray
-    normal: np.ndarray
-    fn: np.ndarray
-    un: np.ndarray
-    q0: np.ndarray
-    mb: np.ndarray
-    mt: np.ndarray
+    meta: np.ndarray
+    state: np.ndarray
+    bond: np.ndarray
     act: np.ndarray
     n_act: int
-    row_start: np.ndarray
     pos_build: np.ndarray
 
 
 class PairTable(NamedTuple):
     """Contact constants of each pair class (Ip2_CohFrictMat_CohFrictMat_CohFrictPhys).
 
-    Rows that share all these values share a class (a packing of equal catoms has one).
-    n : int, classes in use; kn (K,) N/m; ks (K,) N/m; kr (K,) N m/rad; ktw (K,) N m/rad;
-    mu (K,) -, tan(min(phi1, phi2)); adhn (K,) N, Cn min(R1, R2)^2 (tensile adhesion of a
-    bond); adhs (K,) N, Cs min(R1, R2)^2 (shear adhesion); ikn, iks (K,) m/N and ikr,
-    iktw (K,) rad/(N m): inverse stiffnesses (0 where the stiffness is 0); irs (K,) 1/m,
-    1/(R1 + R2). The values are those of the bodies when the row was created.
+    Rows that share all the constants share a class (a packing of equal catoms has one).
+    n : int, classes in use; values (K,12) float64, columns PT_* of
+    :mod:`catomenv.physics.layout`: kn, ks (N/m), kr, ktw (N m/rad), mu = tan(min(phi1,
+    phi2)), adhesions Cn min(R1,R2)^2 and Cs min(R1,R2)^2 (N), the inverse stiffnesses
+    (0 where the stiffness is 0), 1/(R1 + R2) (1/m). The values are those of the bodies
+    when the row was created.
     """
 
     n: int
-    kn: np.ndarray
-    ks: np.ndarray
-    kr: np.ndarray
-    ktw: np.ndarray
-    mu: np.ndarray
-    adhn: np.ndarray
-    adhs: np.ndarray
-    ikn: np.ndarray
-    iks: np.ndarray
-    ikr: np.ndarray
-    iktw: np.ndarray
-    irs: np.ndarray
+    values: np.ndarray
 
 
 class ContactModel(NamedTuple):
@@ -157,19 +133,12 @@ class ContactModel(NamedTuple):
 
 
 class Scratch(NamedTuple):
-    """Per-body buffers of a step.
+    """Per-body buffer of a step.
 
-    j_loads (N,6): force (N) and torque (N m) accumulated during a step on each body from
-    the rows where it is body j (all in earlier segments); consumed, and zeroed, when the
-    body's own segment is reached; maxidx (N,) int64, highest neighbour index of each
-    active module (Sec. 3.3); works (5,) float64, the step's running (damping, torque,
-    external, kinematic, constraint) work sums over bodies, J x 2
-    (:func:`catomenv.physics.integrate.integrate_block`).
+    maxidx (N,) int64, highest neighbour index of each active module (Sec. 3.3).
     """
 
-    j_loads: np.ndarray
     maxidx: np.ndarray
-    works: np.ndarray
 
 
 class Run(NamedTuple):

@@ -9,10 +9,6 @@ q <- Q(|w| dt, w/|w|) q, normalised (leapfrogSphericalRotate). Kinematic bodies
 Energy bookkeeping (optional): each non-conservative force's work over [t_{n-1}, t_n] is
 the trapezoid 1/2 (F_{n-1} + F_n) . (x_n - x_{n-1}); with the kinetic energy
 K_n = 1/2 m v_{n-1/2} . v_{n+1/2} this makes K_n - K_{n-1} equal the total work exactly.
-
-The integrator works body by body (:func:`integrate_body`, :func:`watchdog`): the step
-(:mod:`catomenv.physics.step`) integrates each body as soon as the contact law has
-finished with it.
 """
 
 from __future__ import annotations
@@ -37,6 +33,7 @@ from .layout import (
     EN_VPREV,
     S_BAD_BODY,
     S_BAD_QTY,
+    S_REBUILD,
     S_REFSET,
 )
 
@@ -132,209 +129,213 @@ def check_inputs(pos, vel, angvel, watch, IST):
     return -1
 
 
-@njit(**EXACT_INLINE)
-def newton_plain(b, B, fc, tc, dt, d):
-    """Velocities and position of body b without the energy ledger (NewtonIntegrator).
+@njit(**EXACT)
+def newton_plain(vel, angvel, pos, mass, inv_mass, inv_inertia, dynamic, blocked, fc, tc,
+                 fext, text, dt, d):  # fmt: skip
+    """Velocities and positions of all bodies without the energy ledger (NewtonIntegrator).
 
     Same arithmetic as :func:`newton_tracked` (a = F/m, Cundall damping
     :func:`cundall_damp`, v += dt a, x += dt v); the common case of a body with no blocked
     DOF runs without the per-component bit tests.
     """
-    vel = B.vel
-    angvel = B.angvel
-    fext = B.force
-    text = B.torque
-    if B.dynamic[b]:
-        blk = B.blocked[b]
-        im = B.inv_mass[b]
-        ii = B.inv_inertia[b]
-        if blk == 0:
-            for c in range(3):
-                a = cundall_damp((fc[b, c] + fext[b, c]) * im, vel[b, c], dt, d)
-                vel[b, c] += dt * a
-            for c in range(3):
-                a = cundall_damp((tc[b, c] + text[b, c]) * ii, angvel[b, c], dt, d)
-                angvel[b, c] += dt * a
-        else:
-            for c in range(3):
-                if blk & (1 << c) == 0:
+    for b in range(pos.shape[0]):
+        if dynamic[b]:
+            blk = blocked[b]
+            im = inv_mass[b]
+            ii = inv_inertia[b]
+            if blk == 0:
+                for c in range(3):
                     a = cundall_damp((fc[b, c] + fext[b, c]) * im, vel[b, c], dt, d)
                     vel[b, c] += dt * a
-                else:
-                    vel[b, c] += 0.0  # a = 0 on a blocked DOF (v + 0.0, as tracked)
-            for c in range(3):
-                if blk & (8 << c) == 0:
+                for c in range(3):
                     a = cundall_damp((tc[b, c] + text[b, c]) * ii, angvel[b, c], dt, d)
                     angvel[b, c] += dt * a
+            else:
+                for c in range(3):
+                    if blk & (1 << c) == 0:
+                        a = cundall_damp((fc[b, c] + fext[b, c]) * im, vel[b, c], dt, d)
+                        vel[b, c] += dt * a
+                    else:
+                        vel[b, c] += 0.0  # a = 0 on a blocked DOF (v + 0.0, as tracked)
+                for c in range(3):
+                    if blk & (8 << c) == 0:
+                        a = cundall_damp((tc[b, c] + text[b, c]) * ii, angvel[b, c], dt, d)
+                        angvel[b, c] += dt * a
+                    else:
+                        angvel[b, c] += 0.0
+        for c in range(3):
+            pos[b, c] += dt * vel[b, c]
+
+
+@njit(**EXACT)
+def newton_tracked(vel, angvel, pos, mass, inertia, inv_mass, inv_inertia, dynamic, blocked,
+                   fc, tc, fext, text, EN, dt, d):  # fmt: skip
+    """Velocities and positions of all bodies with the trapezoidal works of the energy
+    ledger (module docstring). Returns (damping, torque, external, kinematic, constraint)
+    work sums, J x 2 (the caller halves them)."""
+    w_damp = 0.0
+    w_tq = 0.0
+    w_ext = 0.0
+    w_kin = 0.0
+    w_con = 0.0
+    n = pos.shape[0]
+    for b in range(n):
+        blk = blocked[b]
+        bd = 0.0  # per-body sums keep the loop-carried accumulator chains short
+        bt = 0.0
+        be = 0.0
+        bk = 0.0
+        bc = 0.0
+        if dynamic[b]:
+            m = mass[b]
+            inert = inertia[b]
+            im = inv_mass[b]
+            ii = inv_inertia[b]
+            for c in range(3):
+                f = fc[b, c] + fext[b, c]
+                if blk & (1 << c):
+                    a = 0.0
+                    fd = 0.0
+                    fcon = -f
                 else:
-                    angvel[b, c] += 0.0
-    for c in range(3):
-        B.pos[b, c] += dt * vel[b, c]
+                    a0 = f * im
+                    a = cundall_damp(a0, vel[b, c], dt, d)
+                    fd = m * (a - a0)
+                    fcon = 0.0
+                dxp = EN[b, EN_DRIFT + c] * dt
+                bd += (EN[b, EN_FD + c] + fd) * dxp
+                be += (EN[b, EN_FE + c] + fext[b, c]) * dxp
+                bc += (EN[b, EN_FB + c] + fcon) * dxp
+                EN[b, EN_FD + c] = fd
+                EN[b, EN_FE + c] = fext[b, c]
+                EN[b, EN_FB + c] = fcon
+                vel[b, c] += dt * a
+            for c in range(3):
+                t = tc[b, c] + text[b, c]
+                if blk & (8 << c):
+                    a = 0.0
+                    td = 0.0
+                    tcon = -t
+                else:
+                    a0 = t * ii
+                    a = cundall_damp(a0, angvel[b, c], dt, d)
+                    td = inert * (a - a0)
+                    tcon = 0.0
+                dth = EN[b, EN_DRIFT + 3 + c] * dt
+                bd += (EN[b, EN_FD + 3 + c] + td) * dth
+                bt += (EN[b, EN_TE + c] + text[b, c]) * dth
+                bc += (EN[b, EN_FB + 3 + c] + tcon) * dth
+                EN[b, EN_FD + 3 + c] = td
+                EN[b, EN_TE + c] = text[b, c]
+                EN[b, EN_FB + 3 + c] = tcon
+                angvel[b, c] += dt * a
+        else:
+            # work done ON the scene by a kinematic body: minus the force the scene exerts on it
+            for c in range(3):
+                bk -= (EN[b, EN_FB + c] + fc[b, c]) * EN[b, EN_DRIFT + c] * dt
+                bk -= (EN[b, EN_FB + 3 + c] + tc[b, c]) * EN[b, EN_DRIFT + 3 + c] * dt
+                EN[b, EN_FB + c] = fc[b, c]
+                EN[b, EN_FB + 3 + c] = tc[b, c]
+        for c in range(3):
+            pos[b, c] += dt * vel[b, c]
+        for c in range(3):
+            EN[b, EN_VPREV + c] = EN[b, EN_DRIFT + c]
+            EN[b, EN_VPREV + 3 + c] = EN[b, EN_DRIFT + 3 + c]
+            EN[b, EN_DRIFT + c] = vel[b, c]
+            EN[b, EN_DRIFT + 3 + c] = angvel[b, c]
+        w_damp += bd
+        w_tq += bt
+        w_ext += be
+        w_kin += bk
+        w_con += bc
+    return w_damp, w_tq, w_ext, w_kin, w_con
 
 
-@njit(**EXACT_INLINE)
-def newton_tracked(b, B, fc, tc, EN, dt, d):
-    """Velocities and position of body b with the trapezoidal works of the energy ledger
-    (module docstring). Returns body b's (damping, torque, external, kinematic,
-    constraint) works, J x 2 (the caller halves the sums)."""
+@njit(**EXACT)
+def integrate(B, pos_build, R, p):
+    """One NewtonIntegrator step for all bodies (see the module docstring).
+
+    ``B`` a :class:`catomenv.physics.groups.BodyState` (its contact loads already summed),
+    ``pos_build`` (N,3) m the positions at the last Verlet build, ``R`` the
+    :class:`catomenv.physics.groups.Run` counters and ledger, ``p`` the
+    :class:`catomenv.physics.groups.StepParams`. Velocities and positions come from
+    :func:`newton_tracked` (energy ledger on) or :func:`newton_plain` (off); then
+    orientations, the Verlet check and the watchdog. Flags a Verlet rebuild
+    (R.status[S_REBUILD]) when a body moved more than skin/2 since the last build.
+    Returns the first unstable body or -1.
+    """
+    pos = B.pos
     vel = B.vel
     angvel = B.angvel
-    fext = B.force
-    text = B.torque
-    blk = B.blocked[b]
-    bd = 0.0
-    bt = 0.0
-    be = 0.0
-    bk = 0.0
-    bc = 0.0
-    if B.dynamic[b]:
-        m = B.mass[b]
-        inert = B.inertia[b]
-        im = B.inv_mass[b]
-        ii = B.inv_inertia[b]
-        for c in range(3):
-            f = fc[b, c] + fext[b, c]
-            if blk & (1 << c):
-                a = 0.0
-                fd = 0.0
-                fcon = -f
-            else:
-                a0 = f * im
-                a = cundall_damp(a0, vel[b, c], dt, d)
-                fd = m * (a - a0)
-                fcon = 0.0
-            dxp = EN[b, EN_DRIFT + c] * dt
-            bd += (EN[b, EN_FD + c] + fd) * dxp
-            be += (EN[b, EN_FE + c] + fext[b, c]) * dxp
-            bc += (EN[b, EN_FB + c] + fcon) * dxp
-            EN[b, EN_FD + c] = fd
-            EN[b, EN_FE + c] = fext[b, c]
-            EN[b, EN_FB + c] = fcon
-            vel[b, c] += dt * a
-        for c in range(3):
-            t = tc[b, c] + text[b, c]
-            if blk & (8 << c):
-                a = 0.0
-                td = 0.0
-                tcon = -t
-            else:
-                a0 = t * ii
-                a = cundall_damp(a0, angvel[b, c], dt, d)
-                td = inert * (a - a0)
-                tcon = 0.0
-            dth = EN[b, EN_DRIFT + 3 + c] * dt
-            bd += (EN[b, EN_FD + 3 + c] + td) * dth
-            bt += (EN[b, EN_TE + c] + text[b, c]) * dth
-            bc += (EN[b, EN_FB + 3 + c] + tcon) * dth
-            EN[b, EN_FD + 3 + c] = td
-            EN[b, EN_TE + c] = text[b, c]
-            EN[b, EN_FB + 3 + c] = tcon
-            angvel[b, c] += dt * a
-    else:
-        # work done ON the scene by a kinematic body: minus the force the scene exerts on it
-        for c in range(3):
-            bk -= (EN[b, EN_FB + c] + fc[b, c]) * EN[b, EN_DRIFT + c] * dt
-            bk -= (EN[b, EN_FB + 3 + c] + tc[b, c]) * EN[b, EN_DRIFT + 3 + c] * dt
-            EN[b, EN_FB + c] = fc[b, c]
-            EN[b, EN_FB + 3 + c] = tc[b, c]
-    for c in range(3):
-        B.pos[b, c] += dt * vel[b, c]
-    for c in range(3):
-        EN[b, EN_VPREV + c] = EN[b, EN_DRIFT + c]
-        EN[b, EN_VPREV + 3 + c] = EN[b, EN_DRIFT + 3 + c]
-        EN[b, EN_DRIFT + c] = vel[b, c]
-        EN[b, EN_DRIFT + 3 + c] = angvel[b, c]
-    return bd, bt, be, bk, bc
-
-
-@njit(**EXACT_INLINE)
-def orient(b, B, dt):
-    """Body b's orientation after the drift (:func:`rotate_orientation`)."""
     quat = B.quat
-    angvel = B.angvel
-    qw, qx, qy, qz = rotate_orientation(
-        quat[b, 0], quat[b, 1], quat[b, 2], quat[b, 3], angvel[b, 0], angvel[b, 1],
-        angvel[b, 2], dt,
-    )  # fmt: skip
-    quat[b, 0] = qw
-    quat[b, 1] = qx
-    quat[b, 2] = qy
-    quat[b, 3] = qz
-
-
-@njit(**EXACT_INLINE)
-def moved_beyond(b, pos, pos_build, half2):
-    """True if body b moved more than skin/2 since the last Verlet build (half2 = (skin/2)^2)."""
-    dx = pos[b, 0] - pos_build[b, 0]
-    dy = pos[b, 1] - pos_build[b, 1]
-    dz = pos[b, 2] - pos_build[b, 2]
-    return not (dx * dx + dy * dy + dz * dz <= half2)
-
-
-@njit(**EXACT_INLINE)
-def integrate_body(b, B, R, p):
-    """One NewtonIntegrator step of body b, whose contact loads are in
-    ``B.contact_force[b]``, ``B.contact_torque[b]``: velocities and position
-    (:func:`newton_tracked` with the energy ledger, :func:`newton_plain` without),
-    orientation (:func:`orient`). Returns body b's (damping, torque, external, kinematic,
-    constraint) works (J x 2, 0 without the ledger) and whether it moved more than skin/2
-    since the last Verlet build."""
     fc = B.contact_force
     tc = B.contact_torque
-    bd = 0.0
-    bt = 0.0
-    be = 0.0
-    bk = 0.0
-    bc = 0.0
-    if p.track_energy:
-        bd, bt, be, bk, bc = newton_tracked(b, B, fc, tc, R.energy, p.dt, p.damping)
-    else:
-        newton_plain(b, B, fc, tc, p.dt, p.damping)
-    orient(b, B, p.dt)
-    return bd, bt, be, bk, bc
-
-
-@njit(**EXACT_INLINE)
-def watchdog(b, B, p, IST):
-    """The watchdog on body b after its update (:func:`check_motion` on dynamic bodies
-    when ``p.watchdog``; a non-finite position is always caught: it would corrupt the cell
-    grid). Returns b or -1; sets IST[S_BAD_QTY] when it returns b."""
-    pos = B.pos
-    if p.watchdog and B.dynamic[b]:
-        return check_motion(b, pos, B.vel, B.angvel, B.radius, p.dt, p.max_disp, IST)
-    if not (abs(pos[b, 0]) + abs(pos[b, 1]) + abs(pos[b, 2]) < 1e300):
-        IST[S_BAD_QTY] = 3
-        return b
-    return -1
-
-
-@njit(**EXACT)
-def integrate_block(b0, b1, B, C, R, p, works, rebuild, bad):
-    """:func:`integrate_body`, the Verlet check (:func:`moved_beyond`) and the
-    :func:`watchdog` on bodies b0 .. b1-1 in order. ``works`` (5,) holds the running
-    (damping, torque, external, kinematic, constraint) work sums (J x 2, added in body
-    order); returns the running (rebuild flag, first unstable body or -1)."""
-    for b in range(b0, b1):
-        bd, bt, be, bk, bc = integrate_body(b, B, R, p)
-        works[0] += bd  # per-body sums keep the loop-carried accumulator chains short
-        works[1] += bt
-        works[2] += be
-        works[3] += bk
-        works[4] += bc
-        rebuild |= moved_beyond(b, B.pos, C.pos_build, p.half_skin2)
-        if bad < 0:
-            bad = watchdog(b, B, p, R.status)
-    return rebuild, bad
-
-
-@njit(**EXACT)
-def book_works(R, works):
-    """Add a step's trapezoidal works (``works`` (5,): sums over bodies, J x 2, see
-    :func:`integrate_block`) to the ledger, once the reference of the balance is set."""
+    EN = R.energy
     ACC = R.acc
-    if R.status[S_REFSET] == 1:
-        ACC[A_DAMP] -= 0.5 * works[0]
-        ACC[A_TORQUE] += 0.5 * works[1]
-        ACC[A_EXT] += 0.5 * works[2]
-        ACC[A_KIN] += 0.5 * works[3]
-        ACC[A_CON] += 0.5 * works[4]
+    IST = R.status
+    dt = p.dt
+    d = p.damping
+    track = p.track_energy
+    acc_work = IST[S_REFSET] == 1
+    watch = p.watchdog
+    maxdisp = p.max_disp
+    half2 = p.half_skin2
+    w_damp = 0.0
+    w_tq = 0.0
+    w_ext = 0.0
+    w_kin = 0.0
+    w_con = 0.0
+    bad = -1
+    n = pos.shape[0]
+    # 1. velocities (and the trapezoidal works), positions
+    if track:
+        w_damp, w_tq, w_ext, w_kin, w_con = newton_tracked(
+            vel, angvel, pos, B.mass, B.inertia, B.inv_mass, B.inv_inertia, B.dynamic,
+            B.blocked, fc, tc, B.force, B.torque, EN, dt, d,
+        )  # fmt: skip
+    else:
+        newton_plain(
+            vel, angvel, pos, B.mass, B.inv_mass, B.inv_inertia, B.dynamic, B.blocked, fc,
+            tc, B.force, B.torque, dt, d,
+        )  # fmt: skip
+    # 2. orientations, Verlet displacement check, watchdog (a short loop body, so that the
+    #    latency chains of consecutive bodies overlap)
+    rebuild = False
+    for b in range(n):
+        qw, qx, qy, qz = rotate_orientation(
+            quat[b, 0],
+            quat[b, 1],
+            quat[b, 2],
+            quat[b, 3],
+            angvel[b, 0],
+            angvel[b, 1],
+            angvel[b, 2],
+            dt,
+        )
+        quat[b, 0] = qw
+        quat[b, 1] = qx
+        quat[b, 2] = qy
+        quat[b, 3] = qz
+        dx = pos[b, 0] - pos_build[b, 0]
+        dy = pos[b, 1] - pos_build[b, 1]
+        dz = pos[b, 2] - pos_build[b, 2]
+        rebuild |= not (dx * dx + dy * dy + dz * dz <= half2)
+    if rebuild:
+        IST[S_REBUILD] = 1
+    for b in range(n):
+        if watch and B.dynamic[b]:
+            bad = check_motion(b, pos, vel, angvel, B.radius, dt, maxdisp, IST)
+        elif not (abs(pos[b, 0]) + abs(pos[b, 1]) + abs(pos[b, 2]) < 1e300):
+            bad = b  # always checked: a NaN position would corrupt the cell grid
+            IST[S_BAD_QTY] = 3
+        if bad >= 0:
+            break
+    if acc_work:
+        ACC[A_DAMP] -= 0.5 * w_damp
+        ACC[A_TORQUE] += 0.5 * w_tq
+        ACC[A_EXT] += 0.5 * w_ext
+        ACC[A_KIN] += 0.5 * w_kin
+        ACC[A_CON] += 0.5 * w_con
+    if bad >= 0:
+        IST[S_BAD_BODY] = bad
+    return bad

@@ -1,17 +1,53 @@
 """Bits and columns of the small state arrays shared by the Numba kernels (no logic here).
 
-The contact rows and the bodies are named fields of :mod:`catomenv.physics.groups`; what
-remains here are the flag bits of a contact row, the columns of the per-body energy
-ledger (``Run.energy``), of the accumulators (``Run.acc``) and of the integer status
+The groups themselves are in :mod:`catomenv.physics.groups`; here are the columns of their
+packed arrays: a contact row's small integers (``Contacts.meta``), its interaction state
+(``Contacts.state``, the 64 bytes the law streams every step), its strong-bond state
+(``Contacts.bond``), a pair class's constants (``PairTable.values``), the per-body energy
+ledger (``Run.energy``), the accumulators (``Run.acc``), the integer status
 (``Run.status``), and the kernel's return codes. Module-level integers are compile-time
 constants for Numba.
 """
 
 from __future__ import annotations
 
-# ---- Contacts.flags bits ----------------------------------------------------------------
+# ---- Contacts.meta: int8 columns of a contact row --------------------------------------
+M_FLAGS = 0  # bit mask F_LIVE | F_BROKEN
+M_KIND = 1  # current bond: NO_BOND / WEAK / STRONG (state.py)
+M_PAIRKIND = 2  # bond kind the MaterialTable allows for the pair
+M_ACTIVE = 3  # 1 if i or j is an ACTIVE module (the index rule applies)
+NMETA = 4
+
 F_LIVE = 1  # the interaction exists (Yade: I->isReal())
 F_BROKEN = 2  # cohesion broken by strength (Yade: cohesionBroken); no re-bond until erased
+
+# ---- Contacts.state: the interaction state the contact law reads and writes every step --
+ST_FS = 0  # 0..2 shear force Fs, N (Yade phys->shearForce)
+ST_N = 3  # 3..5 contact normal of the last evaluation (ScGeom::normal, from i to j)
+ST_FN = 6  # normal force Fn, N, > 0 in compression
+ST_UN = 7  # overlap un = R1 + R2 - |d| of the last evaluation (penetrationDepth), m
+NST = 8  # one 64-byte cache line per row
+
+# ---- Contacts.bond: state of a strong bond (read by the law only for strong bonds) -----
+BD_Q0 = 0  # 0..3 initial relative orientation conj(q1_0) q2_0 (ScGeom6D::initRotations)
+BD_MB = 4  # 4..6 bending moment kr * bending, N m
+BD_MT = 7  # twist moment ktw * twist (along the normal), N m
+NBD = 8
+
+# ---- PairTable.values: the contact constants of a pair class ----------------------------
+PT_KN = 0  # kn, N/m
+PT_KS = 1  # ks, N/m
+PT_KR = 2  # kr, N m/rad
+PT_KTW = 3  # ktw, N m/rad
+PT_MU = 4  # tan(min(phi1, phi2)), -
+PT_ADHN = 5  # Cn min(R1, R2)^2, N (tensile adhesion of a bond)
+PT_ADHS = 6  # Cs min(R1, R2)^2, N (shear adhesion of a bond)
+PT_IKN = 7  # 1/kn, m/N (0 if kn = 0): inverse stiffnesses keep divisions out of the law
+PT_IKS = 8  # 1/ks, m/N
+PT_IKR = 9  # 1/kr, rad/(N m)
+PT_IKTW = 10  # 1/ktw, rad/(N m)
+PT_IRS = 11  # 1/(R1 + R2), 1/m
+NPAIR = 12
 
 # ---- EN: per-body energy bookkeeping (previous-step forces for trapezoidal work) -----
 EN_FD = 0  # 0..5 damping force and torque of the previous step

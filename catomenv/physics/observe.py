@@ -15,7 +15,7 @@ import math
 from numba import njit
 
 from ._jit import EXACT
-from .layout import F_LIVE
+from .layout import F_LIVE, M_FLAGS, ST_FN, ST_FS, ST_N
 
 
 @njit(**EXACT)
@@ -46,11 +46,12 @@ def unbalanced_ratio(fc, force, dynamic, C):
     den = 0.0
     nl = 0
     for k in range(C.n):
-        if C.flags[k] & F_LIVE:
-            fn = C.fn[k]
-            x = fn * C.normal[k, 0] + C.fs[k, 0]
-            y = fn * C.normal[k, 1] + C.fs[k, 1]
-            z = fn * C.normal[k, 2] + C.fs[k, 2]
+        if C.meta[k, M_FLAGS] & F_LIVE:
+            st = C.state
+            fn = st[k, ST_FN]
+            x = fn * st[k, ST_N] + st[k, ST_FS]
+            y = fn * st[k, ST_N + 1] + st[k, ST_FS + 1]
+            z = fn * st[k, ST_N + 2] + st[k, ST_FS + 2]
             den += math.sqrt(x * x + y * y + z * z)
             nl += 1
     mnum = num / nd if nd > 0 else 0.0

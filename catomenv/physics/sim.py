@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ConfigError, InstabilityError
-from .detect import NPAIR, empty_contacts, new_pair_index, pair_table, rebuild
+from .detect import empty_contacts, new_pair_index, rebuild
 from .energy import elastic_parts, kinetic_energy, ledger_sum, live_elastic_energy
-from .groups import BodyState, ContactModel, Run, Scratch, StepParams
+from .groups import BodyState, ContactModel, PairTable, Run, Scratch, StepParams
 from .layout import (
     A_CON,
     A_DAMP,
@@ -18,12 +18,19 @@ from .layout import (
     A_REF,
     A_TIME,
     A_TORQUE,
+    BD_MB,
+    BD_MT,
     EN_DRIFT,
     EN_VPREV,
     F_LIVE,
+    M_FLAGS,
+    M_KIND,
     NACC,
     NEN,
     NIST,
+    NPAIR,
+    PT_KR,
+    PT_KTW,
     QTY_NAMES,
     RUN_REBUILD,
     RUN_UNSTABLE,
@@ -34,6 +41,10 @@ from .layout import (
     S_NSTEPS,
     S_REBUILD,
     S_REFSET,
+    ST_FN,
+    ST_FS,
+    ST_N,
+    ST_UN,
 )
 from .observe import group_reaction_z, unbalanced_ratio
 from .params import DEMParams, critical_dt, rotational_dt
@@ -158,7 +169,7 @@ class Simulation:
             bool(params.skip_kinematic_pairs),
         )
         self._pair_index = new_pair_index()
-        self._P = pair_table(np.zeros((1, NPAIR)), 0)
+        self._P = PairTable(0, np.zeros((1, NPAIR)))
         self._C = empty_contacts(0, n)
         self._S = None
         self.n_rebuilds = 0
@@ -170,7 +181,7 @@ class Simulation:
         c = self.contacts()
         strong = c["kind"] == STRONG
         cls = self._C.cls[self._live()][strong]
-        k_rot = np.maximum(self._P.kr[cls], self._P.ktw[cls])
+        k_rot = np.maximum(self._P.values[cls, PT_KR], self._P.values[cls, PT_KTW])
         self.pwave_dt = critical_dt(b)
         self.rotational_dt = rotational_dt(
             b.inertia, b.dynamic, b.blocked, c["i"][strong], c["j"][strong], k_rot
@@ -246,7 +257,7 @@ class Simulation:
             self.n_capacity_growths += 1  # more candidate pairs than the capacity: grown
         self._C, self._P = C, P
         if self._S is None:
-            self._S = Scratch(np.zeros((b.n, 6)), self._maxidx, np.zeros(5))
+            self._S = Scratch(self._maxidx)
         self._R.status[S_REBUILD] = 0
         self.n_rebuilds += 1
 
@@ -379,7 +390,7 @@ class Simulation:
     @property
     def n_contacts(self) -> int:
         """Number of live interactions."""
-        return int(np.count_nonzero(self._C.flags[: self._C.n] & F_LIVE))
+        return int(np.count_nonzero(self._C.meta[: self._C.n, M_FLAGS] & F_LIVE))
 
     @property
     def capacity(self) -> int:
@@ -419,7 +430,7 @@ class Simulation:
         return {int(g): self.reaction_force(int(g)) for g in np.unique(b.group[~b.dynamic])}
 
     def _live(self) -> np.ndarray:
-        return np.flatnonzero(self._C.flags[: self._C.n] & F_LIVE)
+        return np.flatnonzero(self._C.meta[: self._C.n, M_FLAGS] & F_LIVE)
 
     def unbalanced_force(self) -> float:
         """Yade's unbalancedForce: mean |F_contact + F_ext| over dynamic bodies divided by the
@@ -433,16 +444,18 @@ class Simulation:
         fs (k,3) N, overlap (m), normal (k,3), moment_bending (k,3) N m, moment_twist (k,) N m."""
         k = self._live()
         C = self._C
+        st = C.state[k]  # one gather of the live rows, then columns
+        bd = C.bond[k]
         return {
             "i": C.ids[k, 0].astype(np.int64),
             "j": C.ids[k, 1].astype(np.int64),
-            "kind": C.kind[k],
-            "fn": C.fn[k],
-            "fs": C.fs[k],
-            "overlap": C.un[k],
-            "normal": C.normal[k],
-            "moment_bending": C.mb[k],
-            "moment_twist": C.mt[k],
+            "kind": C.meta[k, M_KIND].copy(),
+            "fn": st[:, ST_FN].copy(),
+            "fs": st[:, ST_FS : ST_FS + 3].copy(),
+            "overlap": st[:, ST_UN].copy(),
+            "normal": st[:, ST_N : ST_N + 3].copy(),
+            "moment_bending": bd[:, BD_MB : BD_MB + 3].copy(),
+            "moment_twist": bd[:, BD_MT].copy(),
         }
 
     def verlet_pairs(self) -> np.ndarray:

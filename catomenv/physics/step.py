@@ -5,13 +5,10 @@ modified Ip2 of Sec. 3.3 and Law2, NewtonIntegrator):
 
 1. rows with an active module: geometry, new interactions (un >= 0), highest neighbour
    index per active module, then the cohesion rule (:mod:`catomenv.physics.cohesion`);
-2. the contact law and the integration, body by body in id order
-   (:func:`contact_and_motion`): the rows of body b (i = b) take the contact law
-   (:func:`catomenv.physics.contact.contact_segment`: the ordinary update of a row, or
-   the fix-up of a rare event), body b's loads are summed, and body b is integrated
-   (:func:`catomenv.physics.integrate.integrate_body`). Rows are sorted by (i, j) with
-   i < j, so once its own rows are done no later row reads body b: integrating it then
-   gives the numbers of the engine order (every force, then every body), bit for bit.
+2. every row: the contact law and the loads on the bodies
+   (:func:`catomenv.physics.contact.contact_forces`: the ordinary update of a row, or the
+   fix-up of a rare event out of line);
+3. integration (:func:`catomenv.physics.integrate.integrate`).
 
 The loop returns early when the Verlet list must be rebuilt (the caller rebuilds and calls
 again) or when the watchdog fires.
@@ -32,15 +29,19 @@ from numba import njit, typeof
 
 from ._jit import EXACT
 from .cohesion import apply_rule, max_neighbour_index, rule_pass, set_bond
-from .contact import contact_block, pair_geometry, sphere_geometry, start_contact
+from .contact import contact_forces, pair_geometry, sphere_geometry, start_contact
 from .energy import ledger_sum
-from .integrate import book_works, check_inputs, integrate_block
+from .integrate import check_inputs, integrate
 from .layout import (
     A_FRAC,
     A_FRIC,
     A_REF,
     A_TIME,
     F_LIVE,
+    M_ACTIVE,
+    M_FLAGS,
+    M_KIND,
+    M_PAIRKIND,
     RUN_OK,
     RUN_REBUILD,
     RUN_UNSTABLE,
@@ -63,7 +64,7 @@ def start_new_contacts(C, B):
     radius = B.radius
     for a in range(C.n_act):
         k = C.act[a]
-        if C.flags[k] & F_LIVE:
+        if C.meta[k, M_FLAGS] & F_LIVE:
             continue
         i = C.ids[k, 0]
         j = C.ids[k, 1]
@@ -79,50 +80,6 @@ def cohesion_pass(C, B, maxidx):
     """Sec. 3.3 rule on every live row with an active module (after max_neighbour_index)."""
     max_neighbour_index(C, B, maxidx)
     rule_pass(C, B, maxidx)
-
-
-#: bodies per block of :func:`contact_and_motion` (their rows' data stays in cache between
-#: the contact law and the integration; one call of each per block)
-BLOCK = 64
-
-
-@njit(**EXACT)
-def contact_and_motion(B, C, P, S, R, p):
-    """The contact law (Law2 on every row) and NewtonIntegrator, body by body in id order.
-
-    For each block of BLOCK bodies: :func:`catomenv.physics.contact.contact_block` (the
-    rows of each body b, i = b, and b's contact loads, written to ``B.contact_force``,
-    ``B.contact_torque``: Yade's ForceResetter + the force accumulation), then
-    :func:`catomenv.physics.integrate.integrate_block` (NewtonIntegrator, Verlet check and
-    watchdog on those bodies). A body is integrated only once no later row reads it
-    (rows are sorted by (i, j), i < j). The dissipations and works are summed in row and
-    body order and booked in ``R``; flags a rebuild (R.status[S_REBUILD]) when some body
-    moved more than skin/2 since the last build. Returns the first unstable body or -1.
-    """
-    IST = R.status
-    ACC = R.acc
-    fric = 0.0
-    frac = 0.0
-    nbreak = 0
-    works = S.works
-    for c in range(5):
-        works[c] = 0.0
-    rebuild = False
-    bad = -1
-    n = B.pos.shape[0]
-    for b0 in range(0, n, BLOCK):
-        b1 = min(b0 + BLOCK, n)
-        fric, frac, nbreak = contact_block(b0, b1, C, P, B, S, p.dt, fric, frac, nbreak)
-        rebuild, bad = integrate_block(b0, b1, B, C, R, p, works, rebuild, bad)
-    ACC[A_FRIC] += fric
-    ACC[A_FRAC] += frac
-    IST[S_NBREAK] += nbreak
-    book_works(R, works)
-    if rebuild:
-        IST[S_REBUILD] = 1
-    if bad >= 0:
-        IST[S_BAD_BODY] = bad
-    return bad
 
 
 @njit(**EXACT)
@@ -148,7 +105,11 @@ def run_steps(nsteps, B, C, P, S, R, p):
         if C.n_act > 0:
             start_new_contacts(C, B)
             cohesion_pass(C, B, S.maxidx)
-        bad = contact_and_motion(B, C, P, S, R, p)
+        fric, frac, nbreak = contact_forces(C, P, B, dt)
+        ACC[A_FRIC] += fric
+        ACC[A_FRAC] += frac
+        IST[S_NBREAK] += nbreak
+        bad = integrate(B, C.pos_build, R, p)
         if p.track_energy and IST[S_REFSET] == 0:
             ACC[A_REF] = ledger_sum(B, C, P, R)
             IST[S_REFSET] = 1
@@ -172,16 +133,16 @@ def initial_bonds(C, B, maxidx, tol):
         i = C.ids[k, 0]
         j = C.ids[k, 1]
         nx, ny, nz, dist, un = pair_geometry(i, j, B.pos, radius)
-        if C.flags[k] & F_LIVE == 0 and un >= -tol * min(radius[i], radius[j]):
+        if C.meta[k, M_FLAGS] & F_LIVE == 0 and un >= -tol * min(radius[i], radius[j]):
             start_contact(k, nx, ny, nz, C)
     max_neighbour_index(C, B, maxidx)
     for k in range(C.n):
-        if C.flags[k] & F_LIVE == 0:
+        if C.meta[k, M_FLAGS] & F_LIVE == 0:
             continue
-        if C.has_active[k]:
+        if C.meta[k, M_ACTIVE]:
             apply_rule(k, C, B, maxidx)
-        elif C.pair_kind[k] != _NO_BOND and C.kind[k] == _NO_BOND:
-            set_bond(k, C.pair_kind[k], C, B.quat)
+        elif C.meta[k, M_PAIRKIND] != _NO_BOND and C.meta[k, M_KIND] == _NO_BOND:
+            set_bond(k, C.meta[k, M_PAIRKIND], C, B.quat)
 
 
 _BOUND = {}

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .layout import F_LIVE
+from .layout import F_LIVE, M_FLAGS, ST_FN, ST_FS, ST_N, ST_UN
 
 
 @njit(cache=True, error_model="numpy")
@@ -23,15 +23,17 @@ def body_stress(radius, C):
     n = radius.shape[0]
     s = np.zeros((n, 3, 3))
     f = np.empty(3)
+    nv = np.empty(3)
+    st = C.state
     for k in range(C.n):
-        if C.flags[k] & F_LIVE == 0:
+        if C.meta[k, M_FLAGS] & F_LIVE == 0:
             continue
         i = C.ids[k, 0]
         j = C.ids[k, 1]
-        nv = C.normal[k]  # normal of the last force evaluation
-        un = C.un[k]
+        un = st[k, ST_UN]
         for p in range(3):
-            f[p] = C.fn[k] * nv[p] + C.fs[k, p]  # force on body 2
+            nv[p] = st[k, ST_N + p]  # normal of the last force evaluation
+            f[p] = st[k, ST_FN] * nv[p] + st[k, ST_FS + p]  # force on body 2
         a1 = radius[i] - 0.5 * un
         a2 = radius[j] - 0.5 * un
         for p in range(3):
