@@ -223,7 +223,7 @@ def bare_groups(sim):
 
     C = sim._C
     live = np.flatnonzero(C.meta[: C.n, M_FLAGS] & F_LIVE)
-    rows = {f: np.ascontiguousarray(getattr(C, f)[live]) for f in ("ids", "cls", "meta", "state", "bond")}
+    rows = {f: np.ascontiguousarray(getattr(C, f)[live]) for f in ("ids", "meta", "state")}
     Cb = C._replace(n=len(live), n_act=0, **rows)
     return sim._B, Cb, sim._P, sim._S, sim._R, sim._p._replace(track_energy=False)
 

@@ -123,8 +123,8 @@ def release_bond(k, C):
     """SetBreakingState without the cohesionBroken latch: adhesion off, moments off."""
     C.meta[k, M_KIND] = _NO_BOND
     for c in range(3):
-        C.bond[k, BD_MB + c] = 0.0
-    C.bond[k, BD_MT] = 0.0
+        C.state[k, BD_MB + c] = 0.0
+    C.state[k, BD_MT] = 0.0
 
 
 @njit(**EXACT)

@@ -311,7 +311,7 @@ def init_rotations(k, i, j, quat, C):
         quat[j, 2],
         quat[j, 3],
     )
-    bd = C.bond
+    bd = C.state
     bd[k, BD_Q0] = w
     bd[k, BD_Q0 + 1] = x
     bd[k, BD_Q0 + 2] = y
@@ -322,9 +322,9 @@ def init_rotations(k, i, j, quat, C):
 def row_elastic_energy(k, C, P):
     """Elastic energy stored in contact row k, J (:func:`elastic_energy_terms`)."""
     st = C.state
-    bd = C.bond
+    bd = C.state
     v = P.values
-    c = C.cls[k]
+    c = C.ids[k, 2]
     fs2 = st[k, ST_FS] ** 2 + st[k, ST_FS + 1] ** 2 + st[k, ST_FS + 2] ** 2
     mb2 = bd[k, BD_MB] ** 2 + bd[k, BD_MB + 1] ** 2 + bd[k, BD_MB + 2] ** 2
     return elastic_energy_terms(
@@ -342,8 +342,8 @@ def clear_contact(k, C):
         C.state[k, ST_FS + c] = 0.0
     C.state[k, ST_FN] = 0.0
     for c in range(3):
-        C.bond[k, BD_MB + c] = 0.0
-    C.bond[k, BD_MT] = 0.0
+        C.state[k, BD_MB + c] = 0.0
+    C.state[k, BD_MT] = 0.0
 
 
 @njit(**ARR)
@@ -370,7 +370,7 @@ def erase_contact(k, un, C, P):
     the last step, whose force is not applied any more). An unbonded contact that
     separates gives its normal energy back to the bodies (no loss).
     """
-    ikn = P.values[C.cls[k], PT_IKN]
+    ikn = P.values[C.ids[k, 2], PT_IKN]
     fn_prev = C.state[k, ST_FN]
     loss = row_elastic_energy(k, C, P) - 0.5 * fn_prev * fn_prev * ikn
     if C.meta[k, M_KIND] != _NO_BOND:
@@ -431,10 +431,10 @@ def contact_row(k, C, P, B, dt, fric, frac, nbreak):
     """
     i = np.uint64(C.ids[k, 0])  # unsigned: no negative-index wraparound code
     j = np.uint64(C.ids[k, 1])
-    c = np.uint64(C.cls[k])
+    c = np.uint64(C.ids[k, 2])
     v = P.values
     st = C.state
-    bd = C.bond
+    bd = C.state
     r1 = B.radius[i]
     r2 = B.radius[j]
     pos = B.pos
@@ -568,7 +568,7 @@ def ordinary_row(k, i, j, c, nx, ny, nz, un, r1, r2, C, P, B, dt):
     """
     m = C.meta
     st = C.state
-    bd = C.bond
+    bd = C.state
     v = P.values
     flags = m[k, M_FLAGS]
     kind = m[k, M_KIND]
@@ -682,7 +682,7 @@ def contact_forces(C, P, B, dt):
         )
         if C.meta[k, M_FLAGS] & F_LIVE:
             special, f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z = ordinary_row(
-                k, i, j, np.uint64(C.cls[k]), nx, ny, nz, un, r1, r2, C, P, B, dt
+                k, i, j, np.uint64(C.ids[k, 2]), nx, ny, nz, un, r1, r2, C, P, B, dt
             )
         else:
             if un < 0.0:

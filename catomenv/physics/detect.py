@@ -25,11 +25,14 @@ from .groups import Contacts, PairTable
 from .layout import (
     BD_Q0,
     F_LIVE,
+    ID_CLS,
+    ID_I,
+    ID_J,
     M_ACTIVE,
     M_FLAGS,
     M_KIND,
     M_PAIRKIND,
-    NBD,
+    NID,
     NMETA,
     NPAIR,
     NST,
@@ -227,32 +230,27 @@ def pair_class(vals, table, count, index):
 def init_pair_row(k, i, j, cls, C, role, M):
     """Fill a fresh row: ids, pair class, the bond kind the MaterialTable allows, whether
     an active module takes part; no interaction yet (zero state, identity rotation)."""
-    C.ids[k, 0] = i
-    C.ids[k, 1] = j
-    C.cls[k] = cls
+    C.ids[k, ID_I] = i
+    C.ids[k, ID_J] = j
+    C.ids[k, ID_CLS] = cls
     C.meta[k, M_FLAGS] = 0
     C.meta[k, M_KIND] = _NO_BOND
     C.meta[k, M_PAIRKIND] = M.bond[M.material[i], M.material[j]]
     C.meta[k, M_ACTIVE] = 1 if (role[i] == _ACTIVE or role[j] == _ACTIVE) else 0
     for c in range(NST):
         C.state[k, c] = 0.0
-    for c in range(NBD):
-        C.bond[k, c] = 0.0
-    C.bond[k, BD_Q0] = 1.0
+    C.state[k, BD_Q0] = 1.0
 
 
 @njit(cache=True, error_model="numpy")
 def copy_row(a, old, k, C):
     """Row a of ``old`` into row k of ``C`` (a surviving interaction keeps its state)."""
-    C.ids[k, 0] = old.ids[a, 0]
-    C.ids[k, 1] = old.ids[a, 1]
-    C.cls[k] = old.cls[a]
+    for c in range(NID):
+        C.ids[k, c] = old.ids[a, c]
     for c in range(NMETA):
         C.meta[k, c] = old.meta[a, c]
     for c in range(NST):
         C.state[k, c] = old.state[a, c]
-    for c in range(NBD):
-        C.bond[k, c] = old.bond[a, c]
 
 
 @njit(cache=True, error_model="numpy")
@@ -261,11 +259,9 @@ def empty_contacts(cap, n_bodies):
     cap = max(cap, 1)
     return Contacts(
         0,
-        np.zeros((cap, 2), dtype=np.int32),
-        np.zeros(cap, dtype=np.int32),
+        np.zeros((cap, NID), dtype=np.int32),
         np.zeros((cap, NMETA), dtype=np.int8),
         np.zeros((cap, NST)),
-        np.zeros((cap, NBD)),
         np.zeros(1, dtype=np.int64),
         0,
         np.zeros((n_bodies, 3)),
@@ -371,5 +367,5 @@ def rebuild(B, M, old, P, index, min_capacity):
         else:
             b += 1
     act, n_act = active_rows(C.meta, k)
-    C = Contacts(k, C.ids, C.cls, C.meta, C.state, C.bond, act, n_act, pos.copy())
+    C = Contacts(k, C.ids, C.meta, C.state, act, n_act, pos.copy())
     return C, PairTable(count, table)

@@ -88,10 +88,10 @@ def elastic_parts(C, P):
     eb = 0.0
     et = 0.0
     st = C.state
-    bd = C.bond
+    bd = C.state
     v = P.values
     for k in range(C.n):
-        c = C.cls[k]
+        c = C.ids[k, 2]
         fs2 = st[k, ST_FS] ** 2 + st[k, ST_FS + 1] ** 2 + st[k, ST_FS + 2] ** 2
         mb2 = bd[k, BD_MB] ** 2 + bd[k, BD_MB + 1] ** 2 + bd[k, BD_MB + 2] ** 2
         en += elastic_energy_terms(st[k, ST_FN], 0.0, 0.0, 0.0, v[c, PT_IKN], 0.0, 0.0, 0.0)

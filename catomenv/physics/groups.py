@@ -67,27 +67,25 @@ class Contacts(NamedTuple):
     of the packed arrays: :mod:`catomenv.physics.layout`.
 
     n : int, rows in use (``ids.shape[0]`` is the capacity);
-    ids (C,2) int32, body ids i < j (body 1 and body 2 of Yade's conventions);
-    cls (C,) int32, pair class: the row of ``PairTable.values`` with the pair's constants;
+    ids (C,3) int32: ID_I, ID_J body ids i < j (body 1 and body 2 of Yade's conventions),
+    ID_CLS the pair class (the row of ``PairTable.values`` with the pair's constants);
     meta (C,4) int8: M_FLAGS bit mask F_LIVE | F_BROKEN, M_KIND current bond NO_BOND /
     WEAK / STRONG, M_PAIRKIND the bond kind the MaterialTable allows, M_ACTIVE 1 if i or j
     is an ACTIVE module;
-    state (C,8) float64: ST_FS shear force Fs (3) N, ST_N contact normal of the last
-    evaluation (3, from i to j), ST_FN normal force N (> 0 compression), ST_UN overlap
-    R1 + R2 - |d| m;
-    bond (C,8) float64: BD_Q0 initial relative orientation conj(q1_0) q2_0 of a strong
-    bond (4), BD_MB bending moment (3) N m, BD_MT twist moment along the normal N m (zero
-    unless the row is a strong bond);
+    state (C,16) float64, the interaction (columns 0-7, read and written every step):
+    ST_FS shear force Fs (3) N, ST_N contact normal of the last evaluation (3, from i to
+    j), ST_FN normal force N (> 0 compression), ST_UN overlap R1 + R2 - |d| m; and a
+    strong bond (columns 8-15, read only for strong bonds): BD_Q0 initial relative
+    orientation conj(q1_0) q2_0 (4), BD_MB bending moment (3) N m, BD_MT twist moment
+    along the normal N m (the moments are zero unless the row is a strong bond);
     act (A,) int64, the rows with an active module (``n_act`` in use); n_act : int;
     pos_build (N,3) m, body positions at the last Verlet build.
     """
 
     n: int
     ids: np.ndarray
-    cls: np.ndarray
     meta: np.ndarray
     state: np.ndarray
-    bond: np.ndarray
     act: np.ndarray
     n_act: int
     pos_build: np.ndarray

@@ -2,8 +2,8 @@
 
 The groups themselves are in :mod:`catomenv.physics.groups`; here are the columns of their
 packed arrays: a contact row's small integers (``Contacts.meta``), its interaction state
-(``Contacts.state``, the 64 bytes the law streams every step), its strong-bond state
-(``Contacts.bond``), a pair class's constants (``PairTable.values``), the per-body energy
+(``Contacts.state``: the 64 bytes the law streams every step and the strong-bond state),
+its ids (``Contacts.ids``), a pair class's constants (``PairTable.values``), the per-body energy
 ledger (``Run.energy``), the accumulators (``Run.acc``), the integer status
 (``Run.status``), and the kernel's return codes. Module-level integers are compile-time
 constants for Numba.
@@ -21,18 +21,24 @@ NMETA = 4
 F_LIVE = 1  # the interaction exists (Yade: I->isReal())
 F_BROKEN = 2  # cohesion broken by strength (Yade: cohesionBroken); no re-bond until erased
 
-# ---- Contacts.state: the interaction state the contact law reads and writes every step --
+# ---- Contacts.ids: int32 columns of a contact row ---------------------------------------
+ID_I = 0  # body 1 (i < j)
+ID_J = 1  # body 2
+ID_CLS = 2  # pair class: the row of PairTable.values with the pair's constants
+NID = 3
+
+# ---- Contacts.state: float64 columns of a contact row -----------------------------------
+# columns 0..7, the interaction state the contact law reads and writes every step (one
+# 64-byte line):
 ST_FS = 0  # 0..2 shear force Fs, N (Yade phys->shearForce)
 ST_N = 3  # 3..5 contact normal of the last evaluation (ScGeom::normal, from i to j)
 ST_FN = 6  # normal force Fn, N, > 0 in compression
 ST_UN = 7  # overlap un = R1 + R2 - |d| of the last evaluation (penetrationDepth), m
-NST = 8  # one 64-byte cache line per row
-
-# ---- Contacts.bond: state of a strong bond (read by the law only for strong bonds) -----
-BD_Q0 = 0  # 0..3 initial relative orientation conj(q1_0) q2_0 (ScGeom6D::initRotations)
-BD_MB = 4  # 4..6 bending moment kr * bending, N m
-BD_MT = 7  # twist moment ktw * twist (along the normal), N m
-NBD = 8
+# columns 8..15, the state of a strong bond (read by the law only for strong bonds):
+BD_Q0 = 8  # 8..11 initial relative orientation conj(q1_0) q2_0 (ScGeom6D::initRotations)
+BD_MB = 12  # 12..14 bending moment kr * bending, N m
+BD_MT = 15  # twist moment ktw * twist (along the normal), N m
+NST = 16
 
 # ---- PairTable.values: the contact constants of a pair class ----------------------------
 PT_KN = 0  # kn, N/m

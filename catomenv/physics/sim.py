@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import operator
+
 import numpy as np
 
 from ..errors import ConfigError, InstabilityError
@@ -23,6 +25,8 @@ from .layout import (
     EN_DRIFT,
     EN_VPREV,
     F_LIVE,
+    ID_I,
+    ID_J,
     M_FLAGS,
     M_KIND,
     NACC,
@@ -49,7 +53,7 @@ from .layout import (
 from .observe import group_reaction_z, unbalanced_ratio
 from .params import DEMParams, critical_dt, rotational_dt
 from .state import STRONG, WEAK, Bodies, MaterialTable
-from .step import bound_run_steps, initial_bonds
+from .step import bind, bound_run_steps, initial_bonds
 from .stress import body_stress
 
 #: the Bodies arrays of the kernel's BodyState, with their kernel dtypes
@@ -69,6 +73,7 @@ _KERNEL_ARRAYS = {
     "index": np.int64,
     "reconnect": np.int8,
 }
+_kernel_arrays = operator.attrgetter(*_KERNEL_ARRAYS)
 
 
 class Simulation:
@@ -146,8 +151,9 @@ class Simulation:
         self._inv_inertia = 1.0 / b.inertia
         self._fc = np.zeros((n, 3))
         self._tc = np.zeros((n, 3))
+        self._bound = {}
         self._B = self._body_state()
-        self._checked_arrays = self._kernel_arrays()
+        self._checked_arrays = _kernel_arrays(self.bodies)
         EN = np.zeros((n, NEN))
         EN[:, EN_DRIFT : EN_DRIFT + 3] = b.vel
         EN[:, EN_DRIFT + 3 : EN_DRIFT + 6] = b.angvel
@@ -180,7 +186,7 @@ class Simulation:
         # time step: P-wave estimate and the rotation limit of the initial strong bonds
         c = self.contacts()
         strong = c["kind"] == STRONG
-        cls = self._C.cls[self._live()][strong]
+        cls = self._C.ids[self._live(), 2][strong]
         k_rot = np.maximum(self._P.values[cls, PT_KR], self._P.values[cls, PT_KTW])
         self.pwave_dt = critical_dt(b)
         self.rotational_dt = rotational_dt(
@@ -270,9 +276,14 @@ class Simulation:
             b.reconnect, self._fc, self._tc,
         )  # fmt: skip
 
-    def _kernel_arrays(self) -> tuple:
-        b = self.bodies
-        return tuple(getattr(b, name) for name in _KERNEL_ARRAYS)
+    def _call(self, fn, *args):
+        """``fn(*args)`` through its overload bound once per Simulation
+        (:func:`catomenv.physics.step.bind`): the between-step observables take the groups,
+        whose dispatch would cost more than the kernels themselves."""
+        entry = self._bound.get(fn)
+        if entry is None:
+            entry = self._bound[fn] = bind(fn, args)
+        return entry(*args)
 
     def _coerce_writable(self):
         """Keep the kernel's BodyState on the arrays ``self.bodies`` holds.
@@ -283,9 +294,7 @@ class Simulation:
         is bound to those exact types (:func:`catomenv.physics.step.bound_run_steps`).
         """
         b = self.bodies
-        last = self._checked_arrays
-        cur = self._kernel_arrays()
-        if all(x is y for x, y in zip(cur, last)):
+        if all(map(operator.is_, _kernel_arrays(b), self._checked_arrays)):
             return
         n = b.n
         for name, dt in _KERNEL_ARRAYS.items():
@@ -303,7 +312,7 @@ class Simulation:
             if a.shape != shape:
                 raise ConfigError(f"Bodies.{name} has shape {a.shape}, expected {shape}")
         self._B = self._body_state()
-        self._checked_arrays = self._kernel_arrays()
+        self._checked_arrays = _kernel_arrays(self.bodies)
 
     # ------------------------------------------------------------------ stepping
     def step(self, n: int = 1) -> None:
@@ -311,7 +320,6 @@ class Simulation:
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
             raise ConfigError(f"step(n): n must be an integer >= 0, got {n!r}")
         self._coerce_writable()
-        b = self.bodies
         left = int(n)
         while left > 0:
             done, status = self._run_steps(left, self._B, self._C, self._P, self._S, self._R,
@@ -437,25 +445,26 @@ class Simulation:
         mean |Fn n + Fs| over live contacts (0 if there are no forces at all)."""
         b = self.bodies
         self._coerce_writable()  # b.force: the kernel's dtype and layout
-        return float(unbalanced_ratio(self._fc, b.force, b.dynamic, self._C))
+        return float(self._call(unbalanced_ratio, self._fc, b.force, b.dynamic, self._C))
 
     def contacts(self) -> dict:
         """Live interactions: i, j (ids), kind (NO_BOND/WEAK/STRONG), fn (N, > 0 compression),
         fs (k,3) N, overlap (m), normal (k,3), moment_bending (k,3) N m, moment_twist (k,) N m."""
-        k = self._live()
         C = self._C
-        st = C.state[k]  # one gather of the live rows, then columns
-        bd = C.bond[k]
+        k = np.flatnonzero(C.meta[: C.n, M_FLAGS] & F_LIVE)
+        ids = C.ids[k].astype(np.int64)  # one gather of each array's live rows, then columns
+        st = C.state[k]
+        col = np.ascontiguousarray
         return {
-            "i": C.ids[k, 0].astype(np.int64),
-            "j": C.ids[k, 1].astype(np.int64),
-            "kind": C.meta[k, M_KIND].copy(),
-            "fn": st[:, ST_FN].copy(),
-            "fs": st[:, ST_FS : ST_FS + 3].copy(),
-            "overlap": st[:, ST_UN].copy(),
-            "normal": st[:, ST_N : ST_N + 3].copy(),
-            "moment_bending": bd[:, BD_MB : BD_MB + 3].copy(),
-            "moment_twist": bd[:, BD_MT].copy(),
+            "i": col(ids[:, ID_I]),
+            "j": col(ids[:, ID_J]),
+            "kind": C.meta[k, M_KIND],
+            "fn": col(st[:, ST_FN]),
+            "fs": col(st[:, ST_FS : ST_FS + 3]),
+            "overlap": col(st[:, ST_UN]),
+            "normal": col(st[:, ST_N : ST_N + 3]),
+            "moment_bending": col(st[:, BD_MB : BD_MB + 3]),
+            "moment_twist": col(st[:, BD_MT]),
         }
 
     def verlet_pairs(self) -> np.ndarray:
@@ -469,8 +478,9 @@ class Simulation:
         ``dynamic_only``: only contacts with at least one dynamic body (contacts between
         two kinematic bodies, e.g. a pump's device overlapping its walls, act on nothing).
         """
+        self._coerce_writable()
         dyn = self.bodies.dynamic
-        return float(live_elastic_energy(self._C, self._P, dyn, bool(dynamic_only)))
+        return float(self._call(live_elastic_energy, self._C, self._P, dyn, bool(dynamic_only)))
 
     def weak_partners(self, i: int) -> np.ndarray:
         """Sorted ids of the bodies weakly bonded to body i (:meth:`bond_partners`)."""
@@ -484,7 +494,8 @@ class Simulation:
 
     def stress(self) -> np.ndarray:
         """(N,3,3) Pa, Yade's bodyStressTensors (:func:`catomenv.physics.stress.body_stress`)."""
-        return body_stress(self.bodies.radius, self._C)
+        self._coerce_writable()
+        return self._call(body_stress, self.bodies.radius, self._C)
 
     def energy(self) -> dict:
         """Energy ledger, J (see :mod:`catomenv.physics.energy`).
@@ -498,11 +509,11 @@ class Simulation:
             raise ConfigError("energy(): the ledger is off (DEMParams.track_energy=False)")
         self._coerce_writable()
         a = self._R.acc
-        en, es, eb, et = elastic_parts(self._C, self._P)
-        kin = kinetic_energy(self._B, self._R.energy)
+        en, es, eb, et = self._call(elastic_parts, self._C, self._P)
+        kin = self._call(kinetic_energy, self._B, self._R.energy)
         bal = 0.0
         if self._R.status[S_REFSET]:
-            bal = ledger_sum(self._B, self._C, self._P, self._R) - a[A_REF]
+            bal = self._call(ledger_sum, self._B, self._C, self._P, self._R) - a[A_REF]
         return {
             "kinetic": float(kin),
             "elastic": float(en + es + eb + et),

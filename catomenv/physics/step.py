@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from numba import njit, typeof
 
-from ._jit import EXACT
+from ._jit import EXACT, EXACT_INLINE
 from .cohesion import apply_rule, max_neighbour_index, rule_pass, set_bond
 from .contact import contact_forces, pair_geometry, sphere_geometry, start_contact
 from .energy import ledger_sum
@@ -57,7 +57,7 @@ from .state import NO_BOND
 _NO_BOND = int(NO_BOND)
 
 
-@njit(**EXACT)
+@njit(**EXACT_INLINE)
 def start_new_contacts(C, B):
     """Create the interactions of active-module rows that came into contact (un >= 0)."""
     pos = B.pos
@@ -77,7 +77,12 @@ def start_new_contacts(C, B):
 
 @njit(**EXACT)
 def cohesion_pass(C, B, maxidx):
-    """Sec. 3.3 rule on every live row with an active module (after max_neighbour_index)."""
+    """Sec. 3.3 rule on every live row with an active module (after max_neighbour_index).
+
+    A real call: Numba's IR inlining of this function (or of max_neighbour_index and
+    rule_pass) into run_steps changed the results of the bit-for-bit comparison scenes
+    (not investigated further), so it stays out of line; it runs only with active modules.
+    """
     max_neighbour_index(C, B, maxidx)
     rule_pass(C, B, maxidx)
 
@@ -148,17 +153,24 @@ def initial_bonds(C, B, maxidx, tol):
 _BOUND = {}
 
 
-def bound_run_steps(*groups):
-    """The compiled :func:`run_steps` for the types of ``groups`` (B, C, P, S, R, p),
-    compiled or loaded from the cache once per process and type signature.
+def bind(fn, args):
+    """The compiled overload of the njit function ``fn`` for the types of ``args``,
+    compiled or loaded from the cache once per process and signature.
 
-    Call it as ``fn(nsteps, B, C, P, S, R, p)``. It skips Numba's per-call type dispatch,
-    so every array must have exactly the dtype, dimension and layout of the groups it was
-    bound with (C-contiguous, writable); :class:`catomenv.physics.Simulation` guarantees
-    that for its own groups.
+    Calling it skips Numba's per-call type dispatch (for NamedTuple arguments that costs
+    ~16 us, every field of every group being typed again), so later calls must pass
+    arguments of exactly those types (same dtypes, dimensions, C-contiguous and writable
+    arrays). :class:`catomenv.physics.Simulation` guarantees that for its own groups.
     """
-    sig = (typeof(0),) + tuple(typeof(g) for g in groups)
-    fn = _BOUND.get(sig)
-    if fn is None:
-        fn = _BOUND[sig] = run_steps.compile(sig)
-    return fn
+    sig = tuple(typeof(a) for a in args)
+    key = (fn, sig)
+    entry = _BOUND.get(key)
+    if entry is None:
+        entry = _BOUND[key] = fn.compile(sig)
+    return entry
+
+
+def bound_run_steps(B, C, P, S, R, p):
+    """:func:`run_steps` bound (:func:`bind`) to the types of these groups; call it as
+    ``fn(nsteps, B, C, P, S, R, p)``."""
+    return bind(run_steps, (0, B, C, P, S, R, p))
