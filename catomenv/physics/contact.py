@@ -8,27 +8,31 @@ Sign conventions (Yade): ``n`` points from body 1 (i) to body 2 (j); ``un = R1 +
 ``-(Fn n + Fs)`` acts on body 1 at the contact point and the opposite on body 2; the moment
 ``M`` acts as ``-M`` on body 1 and ``+M`` on body 2.
 
-Structure of the contact step (:func:`contact_forces`), three passes:
+Structure of the contact step (:func:`contact_forces`), one pass over the rows:
 
-1. :func:`law_pass`, over every row: the ordinary elastic update of a live interaction
-   (geometry, normal force, rotated and incremented shear force, bond moments, the loads
-   on both bodies), written to per-row buffers. No data-dependent control flow except the
-   strong-bond moments: a row that needs more is flagged as an *event* and left untouched;
-2. :func:`fix_up_pass`, over the events in row order: the full scalar law of one row
-   (:func:`contact_row`): a new interaction, the bond of a newly touching fixed pair,
-   erasure (-Fn > normalAdhesion), Coulomb sliding and bond breaking;
-3. :func:`body_reduction`, over the bodies: each body's contact force and torque summed
-   over its rows in row order (``Contacts.body_rows``).
+* :func:`ordinary_row`, the ordinary update of a live interaction (normal force, rotated
+  and incremented shear force, moments of a strong bond, the loads on both bodies):
+  straight-line code but for the strong-bond moments, with the small-rotation and
+  small-overlap series instead of their rare exact branches;
+* :func:`contact_row`, the fix-up of the rare events, for a row the ordinary update
+  cannot take: a new interaction, the bond of a newly touching fixed pair, erasure
+  (-Fn > normalAdhesion), Coulomb sliding and bond breaking, a large rotation or overlap.
+  It recomputes the row from its unchanged state with the exact law;
+* the loads are added to both bodies in row order (ForceResetter + the accumulation of
+  Yade's InteractionLoop).
 
-The three passes give bit-for-bit the numbers of a single loop that scatters each row's
-loads as it goes: every row is computed by the same scalar functions, and every sum
-(body loads, dissipations) runs in the same order.
+Both paths use the same scalar functions in the same order, so the numbers are those of
+a loop that evaluates every case in place, bit for bit. The constants of a pair are read
+from its class in the small :class:`catomenv.physics.groups.PairTable` (L1-resident), not
+streamed per row: a row is 144 B (:mod:`catomenv.physics.groups`).
 
-Performance notes: the law pass has no loop-carried dependency (the single loop's
-scatter into the body arrays serialised consecutive rows through memory), so consecutive
-rows overlap in the core; its only branch (strong bond or not) is as predictable as the
-scene is uniform. The constants of a pair are read from its class in the small
-:class:`catomenv.physics.groups.PairTable` (in L1), not streamed per row. The kernels are
+Performance notes: the loop is latency-bound (geometry -> sqrt -> division -> normal ->
+shear rotation and increment -> loads, about 100 cycles per bonded row, with ~170
+floating-point operations that keep the core's schedulers full, so consecutive rows
+barely overlap). Splitting it into a law pass writing per-row loads, a fix-up pass and a
+per-body reduction, or integrating each body right after its own rows, measured 10-45 %
+slower on this machine (the per-row loads are 72 extra bytes per update written and read
+back, and Numba passes every array of a group to a non-inlined callee). The kernels are
 compiled without reference counting and with FMA contraction (:mod:`catomenv.physics._jit`:
 ``HOT``), which rounds differently from unfused code at the last-ulp level; Float32 is not
 an option (the overlap R1 + R2 - |d| cancels, |w| dt ~ 1e-9 rad is below its resolution).

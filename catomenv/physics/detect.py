@@ -174,6 +174,15 @@ def new_pair_index():
 
 
 @njit(cache=True, error_model="numpy")
+def fill_pair_index(P, index):
+    """Enter the classes of a PairTable into an empty pair-class index (an index is not
+    picklable; Simulation rebuilds it after unpickling or copying)."""
+    for c in range(P.n):
+        b = P.values[c].view(np.int64)
+        index[(b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8], b[9], b[10], b[11])] = c
+
+
+@njit(cache=True, error_model="numpy")
 def pair_constants(i, j, M, radius, out):
     """The contact constants of bodies i and j into out (NPAIR,), columns PT_*:
     stiffnesses (:func:`pair_stiffness`), mu, the adhesions Cn min(R1,R2)^2 and

@@ -7,7 +7,7 @@ import operator
 import numpy as np
 
 from ..errors import ConfigError, InstabilityError
-from .detect import empty_contacts, new_pair_index, rebuild
+from .detect import empty_contacts, fill_pair_index, new_pair_index, rebuild
 from .energy import elastic_parts, kinetic_energy, ledger_sum, live_elastic_energy
 from .groups import BodyState, ContactModel, PairTable, Run, Scratch, StepParams
 from .layout import (
@@ -213,6 +213,22 @@ class Simulation:
             float(params.watchdog_max_disp),
             bool(params.track_energy),
         )
+        self._run_steps = bound_run_steps(self._B, self._C, self._P, self._S, self._R, self._p)
+
+    # ------------------------------------------------------------------ copying
+    def __getstate__(self) -> dict:
+        """Pickle / deepcopy support: the compiled entry points and the typed pair-class
+        index are process-local; they are rebuilt by :meth:`__setstate__`."""
+        state = self.__dict__.copy()
+        for name in ("_pair_index", "_bound", "_run_steps"):
+            state.pop(name, None)
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._pair_index = new_pair_index()
+        fill_pair_index(self._P, self._pair_index)
+        self._bound = {}
         self._run_steps = bound_run_steps(self._B, self._C, self._P, self._S, self._R, self._p)
 
     # ------------------------------------------------------------------ internals

@@ -49,9 +49,9 @@ def test_rigid_scene_only_actives_dynamic_and_no_frame_frame_contacts():
     drv = RigidFramesDriver(rs)
     assert drv.sim.params.skip_kinematic_pairs
     drv.sim.step(50)
-    CI = drv.sim._CI[: drv.sim._nc]
+    rows = drv.sim.verlet_pairs()
     dyn = b.dynamic
-    assert np.all(dyn[CI[:, 0]] | dyn[CI[:, 1]]), "a kinematic-kinematic row was kept"
+    assert np.all(dyn[rows[:, 0]] | dyn[rows[:, 1]]), "a kinematic-kinematic row was kept"
     c = drv.sim.contacts()
     assert c["i"].size > 0
     assert np.all(dyn[c["i"]] | dyn[c["j"]])

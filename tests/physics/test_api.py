@@ -8,6 +8,10 @@ from physics_helpers import KN, TAU, M, R, spheres
 
 from catomenv.errors import ConfigError, InstabilityError
 from catomenv.physics import (
+    BLOCK_RX,
+    BLOCK_RY,
+    BLOCK_RZ,
+    NO_BOND,
     STRONG,
     WEAK,
     DEMParams,
@@ -141,19 +145,43 @@ def test_candidate_pairs_match_brute_force():
     assert all(np.diff(pi[:cnt] * 300 + pj[:cnt]) > 0)  # sorted by (i, j)
 
 
-def test_bonds_and_shear_state_survive_verlet_rebuilds():
-    """A strongly bonded pair translating and spinning as one rigid body over many rebuilds."""
-    b = spheres([[0, 0, 0], [2, 0, 0]])
-    v = np.array([3e-2, 1e-2, 0.0])
-    b.vel[:] = v
-    mt = MaterialTable.from_pairs(1, {(0, 0): STRONG})
-    sim = Simulation(b, mt, DEMParams(damping=0.0))
-    sim.step(20000)
-    assert sim.n_rebuilds > 10
-    c = sim.contacts()
-    assert c["kind"].tolist() == [STRONG]
-    assert np.abs(c["fn"]).max() < 1e-12 and np.abs(c["fs"]).max() < 1e-12
-    assert np.allclose(sim.bodies.vel, v, rtol=0, atol=1e-12)
+@pytest.mark.parametrize("kind", [STRONG, NO_BOND])
+def test_shear_state_survives_verlet_rebuilds_under_load(kind):
+    """A loaded pair dragged by its kinematic body across many Verlet rebuilds against the
+    same pair at rest (undamped, so the dynamics are Galilean invariant): the shear force,
+    the normal force and the bond moments must agree at every check, rebuilds included.
+    A rebuild that dropped or zeroed the interaction state would release the shear spring
+    (a jump of the order of the load) and the body would oscillate about another state."""
+    n_load = 1e-7
+    t_load = 0.3 * 0.5 * n_load  # 0.3 of the Coulomb limit (the undamped peak stays below)
+    un0 = n_load / KN  # start at the static overlap: no normal oscillation
+    runs = {}
+    for moving in (False, True):
+        b = spheres([[0, 0, 0], [0, 0, 2 - un0 / R]], friction=0.5, dynamic=[False, True])
+        b.force[1] = [t_load, 0.5 * t_load, -n_load]
+        if kind == NO_BOND:  # no rolling resistance: keep the frictional contact sticking
+            b.blocked[1] = BLOCK_RX | BLOCK_RY | BLOCK_RZ
+        if moving:
+            b.vel[:] = [2e-2, -1e-2, 5e-3]  # both bodies: the pair drifts as a whole
+        mt = MaterialTable.from_pairs(1, {(0, 0): STRONG} if kind == STRONG else {})
+        runs[moving] = Simulation(b, mt, DEMParams(damping=0.0))
+    rest, move = runs[False], runs[True]
+    fs_seen = []
+    for _ in range(40):
+        rest.step(1013)  # not a multiple of the ~78-step period of the shear oscillation
+        move.step(1013)
+        c0, c1 = rest.contacts(), move.contacts()
+        assert c0["kind"].tolist() == c1["kind"].tolist() == [kind]
+        fs_seen.append(np.linalg.norm(c0["fs"]))
+        np.testing.assert_allclose(c1["fs"], c0["fs"], rtol=0, atol=1e-6 * t_load)
+        np.testing.assert_allclose(c1["fn"], c0["fn"], rtol=1e-6)
+        np.testing.assert_allclose(c1["moment_bending"], c0["moment_bending"], rtol=0,
+                                   atol=1e-6 * t_load * R)  # fmt: skip
+    # the shear spring carries the load (ringing undamped about it)
+    assert t_load < max(fs_seen) < 3.0 * t_load
+    assert rest.n_rebuilds == 1 and move.n_rebuilds > 10
+    half_skin = 0.5 * DEMParams().verlet_skin * R
+    assert np.linalg.norm(move.bodies.pos[0] - rest.bodies.pos[0]) > 10 * half_skin
 
 
 def test_reaction_force_stress_and_unbalanced_force():
@@ -193,27 +221,20 @@ def test_kinematic_body_moves_with_prescribed_velocity(no_cohesion):
 
 def test_bare_benchmark_kernel_matches_the_full_kernel_on_a_bonded_packing():
     """The benchmark's lower bound runs the same law: bit-identical on a static bond list."""
-    from catomenv.bench.dem import packing
+    from catomenv.bench.dem import bare_groups, packing
     from catomenv.physics.bare import bare_steps
-    from catomenv.physics.layout import P_TRACK
 
     b, mt = packing(4, 3, 3)
     full = Simulation(b, mt, DEMParams())
     ref = Simulation(b, mt, DEMParams())
     live = ref.contacts()["i"].size
-    assert live == full._nc  # every Verlet row is a bond here
-    prm = ref.prm.copy()
-    prm[P_TRACK] = 0.0
+    assert live == ref.verlet_pairs().shape[0]  # every Verlet row is a bond here
     full.step(300)
-    bb = ref.bodies
-    bare_steps(300, bb.pos, bb.vel, bb.angvel, bb.quat, bb.radius, bb.mass, bb.inertia,
-               ref._inv_mass, ref._inv_inertia, bb.dynamic, bb.blocked, bb.force, bb.torque,
-               ref._CI, ref._CF, ref._nc, ref._fc, ref._tc, ref._EN, ref._pos_build, ref._ACC,
-               ref._IST, prm)  # fmt: skip
+    assert bare_steps(300, *bare_groups(ref)) == 300
     assert full.n_rebuilds == 1
-    assert np.array_equal(full.bodies.pos, bb.pos)
-    assert np.array_equal(full.bodies.quat, bb.quat)
-    assert np.abs(bb.pos - b.pos).max() > 0  # it moved (torques on every 7th module)
+    assert np.array_equal(full.bodies.pos, ref.bodies.pos)
+    assert np.array_equal(full.bodies.quat, ref.bodies.quat)
+    assert np.abs(ref.bodies.pos - b.pos).max() > 0  # it moved (torques on every 7th module)
 
 
 def test_stretched_bond_outside_the_verlet_range_is_kept():

@@ -3,7 +3,7 @@
 import numpy as np
 
 from catomenv.physics import DEMParams, Simulation
-from catomenv.physics.layout import CF_FN, CF_FS, CF_NP
+from catomenv.physics.detect import empty_contacts
 from catomenv.physics.observe import any_within, unbalanced_ratio
 from catomenv.scenes import UPPER_GROUP, build_m1
 
@@ -20,11 +20,9 @@ def _sim():
 
 def _unbalanced_numpy(sim):
     b = sim.bodies
-    res = np.linalg.norm(sim._fc[b.dynamic] + b.force[b.dynamic], axis=1)
-    k = sim._live()
-    rows = sim._CF[k]
-    f = np.linalg.norm(rows[:, CF_FN, None] * rows[:, CF_NP : CF_NP + 3]
-                       + rows[:, CF_FS : CF_FS + 3], axis=1)  # fmt: skip
+    res = np.linalg.norm(sim.body_forces[b.dynamic] + b.force[b.dynamic], axis=1)
+    c = sim.contacts()
+    f = np.linalg.norm(c["fn"][:, None] * c["normal"] + c["fs"], axis=1)
     return res.mean() / f.mean()
 
 
@@ -42,11 +40,10 @@ def test_unbalanced_ratio_edge_cases():
     fc = np.zeros((2, 3))
     force = np.zeros((2, 3))
     dyn = np.array([True, False])
-    CI = np.zeros((1, 8), dtype=np.int64)
-    CF = np.zeros((1, 40))
-    assert unbalanced_ratio(fc, force, dyn, CI, CF, 0) == 0.0  # nothing at all
+    C = empty_contacts(1, 2)  # no rows in use
+    assert unbalanced_ratio(fc, force, dyn, C) == 0.0  # nothing at all
     force[0, 2] = 1e-9
-    assert unbalanced_ratio(fc, force, dyn, CI, CF, 0) == np.inf  # residual, no contact
+    assert unbalanced_ratio(fc, force, dyn, C) == np.inf  # residual, no contact
 
 
 def test_any_within_brute_force_and_skip_mask():
