@@ -200,6 +200,7 @@ def time_full(nx, ny, nz, steps, repeat):
     wall, cpu = _best_time(lambda: sim.step(steps), repeat)
     nc = sim.n_contacts
     return {
+        **contact_memory(sim),
         "n_bodies": int(b.n),
         "n_contacts": int(nc),
         "n_strong_bonds": int(np.count_nonzero(sim.contacts()["kind"] == 2)),
@@ -226,6 +227,20 @@ def bare_groups(sim):
     rows = {f: np.ascontiguousarray(getattr(C, f)[live]) for f in ("ids", "meta", "state")}
     Cb = C._replace(n=len(live), n_act=0, **rows)
     return sim._B, Cb, sim._P, sim._S, sim._R, sim._p._replace(track_energy=False)
+
+
+def contact_memory(sim):
+    """Bytes of the contact arrays: per row (what the law streams per update), per live
+    contact (allocated rows / live contacts), and the row capacity."""
+    C = sim._C
+    row = sum(a[0].nbytes for a in (C.ids, C.meta, C.state))
+    cap = C.ids.shape[0]
+    live = max(sim.n_contacts, 1)
+    return {
+        "bytes_per_row": int(row),
+        "rows_allocated": int(cap),
+        "bytes_per_live_contact": row * cap / live,
+    }
 
 
 def time_bare(nx, ny, nz, steps, repeat):
@@ -340,7 +355,9 @@ def run(args) -> dict:
         print(f"{line} {ns:10.1f} {cpu_ns}")
     print(
         f"full / bare throughput: {result['ratio_to_bare']:.3f} (wall), "
-        f"{result['cpu_ratio_to_bare']:.3f} (CPU time)"
+        f"{result['cpu_ratio_to_bare']:.3f} (CPU time); contact rows: "
+        f"{full['bytes_per_row']} B per row streamed per update, "
+        f"{full['bytes_per_live_contact']:.0f} B allocated per live contact"
     )
     if "speedup_vs_yade" in result:
         print(f"speed-up vs Yade: {result['speedup_vs_yade']:.1f}x")

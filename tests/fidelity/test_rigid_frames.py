@@ -104,7 +104,8 @@ def test_rigid_frames_matches_elastic_on_a_small_square_at_200_MPa():
     assert np.all(e["lifting"] > 0)
     assert rel_l2(r["lifting"], e["lifting"]) < 2e-2
     # fewer DEM rows: the frames' own contacts are gone
-    assert driver_from_config(cfg).sim._nc < elastic_driver(cfg).sim._nc
+    rows = lambda drv: len(drv.sim.verlet_pairs())
+    assert rows(driver_from_config(cfg)) < rows(elastic_driver(cfg))
 
 
 def test_rigid_frames_is_deterministic():
