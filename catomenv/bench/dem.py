@@ -222,17 +222,17 @@ def bare_groups(sim):
     the bare kernel, :func:`catomenv.physics.bare.bare_steps`) and the energy ledger off."""
     from ..physics.layout import F_LIVE, M_FLAGS
 
-    C = sim._C
+    B, C, P, S, R, p = sim.groups
     live = np.flatnonzero(C.meta[: C.n, M_FLAGS] & F_LIVE)
     rows = {f: np.ascontiguousarray(getattr(C, f)[live]) for f in ("ids", "meta", "state")}
     Cb = C._replace(n=len(live), n_act=0, **rows)
-    return sim._B, Cb, sim._P, sim._S, sim._R, sim._p._replace(track_energy=False)
+    return B, Cb, P, S, R, p._replace(track_energy=False)
 
 
 def contact_memory(sim):
     """Bytes of the contact arrays: per row (what the law streams per update), per live
     contact (allocated rows / live contacts), and the row capacity."""
-    C = sim._C
+    C = sim.groups[1]
     row = sum(a[0].nbytes for a in (C.ids, C.meta, C.state))
     cap = C.ids.shape[0]
     live = max(sim.n_contacts, 1)

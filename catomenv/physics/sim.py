@@ -483,6 +483,15 @@ class Simulation:
             "moment_twist": col(st[:, BD_MT]),
         }
 
+    @property
+    def groups(self) -> tuple:
+        """The kernel's state groups (B, C, P, S, R, p) of :mod:`catomenv.physics.groups`:
+        live references, valid until the next Verlet rebuild replaces C and P. Step them
+        with :func:`catomenv.physics.step.run_steps` (from an njit function) or
+        :func:`catomenv.physics.step.bound_run_steps` (from Python)."""
+        self._coerce_writable()
+        return self._B, self._C, self._P, self._S, self._R, self._p
+
     def verlet_pairs(self) -> np.ndarray:
         """(rows, 2) int64: body ids (i < j) of every row of the Verlet list, live or not."""
         return self._C.ids[: self._C.n].astype(np.int64)
