@@ -15,6 +15,14 @@ array argument on entry and decrefs it on each exit when branches defeat its ref
 pruning: two atomic operations per array per call (about 250 ns per call of a kernel
 with 19 array arguments, most of the per-step cost of a 7-body scene). Only for
 kernels that never allocate (no np.empty/zeros/copy, no array slicing into new objects).
+
+``inline="always"`` (Numba's IR inlining) is kept to small straight-line helpers. Inlining
+functions with loops, several returns and calls of their own (the contact law's fix-up
+``contact_row``, the cohesion pass) made a fresh compile and a kernel loaded from the
+on-disk cache give different numbers (last-ulp differences at the first step, diverging
+later), which the bit-for-bit comparison caught; they are real calls, whose arguments are
+the arrays they read rather than whole groups (Numba passes every array of a NamedTuple
+argument to a non-inlined callee).
 """
 
 from __future__ import annotations

@@ -20,6 +20,9 @@ def bare_steps(nsteps, B, C, P, S, R, p):
     as in :func:`catomenv.physics.step.run_steps`; pass ``p`` with ``track_energy=False``
     for the bare law). Returns the number of steps."""
     for _ in range(nsteps):
-        contact_forces(C, P, B, p.dt)
+        contact_forces(
+            C, P, B.pos, B.vel, B.angvel, B.quat, B.radius, B.contact_force, B.contact_torque,
+            p.dt,
+        )  # fmt: skip
         integrate(B, C.pos_build, R, p)
     return nsteps

@@ -17,7 +17,7 @@ from numba import njit
 
 from ._jit import EXACT, EXACT_INLINE
 from .contact import make_bond
-from .layout import BD_MB, BD_MT, F_BROKEN, F_LIVE, M_FLAGS, M_KIND, M_PAIRKIND
+from .layout import BD_MB, BD_MT, F_BROKEN, F_LIVE, ID_I, ID_J, M_FLAGS, M_KIND, M_PAIRKIND
 from .state import (
     ACTIVE,
     NO_BOND,
@@ -37,24 +37,22 @@ NO_NEIGHBOUR = -(2**62)
 
 
 @njit(**EXACT)
-def max_neighbour_index(C, B, maxidx):
+def max_neighbour_index(C, role, index, maxidx):
     """Highest index among all live neighbours of every ACTIVE body (Sec. 3.3), in maxidx.
 
     Only the rows in ``C.act`` (those with an active body) are visited; bodies with no
     live neighbour get NO_NEIGHBOUR.
     """
-    role = B.role
-    index = B.index
     for a in range(C.n_act):
         k = C.act[a]
-        maxidx[C.ids[k, 0]] = NO_NEIGHBOUR
-        maxidx[C.ids[k, 1]] = NO_NEIGHBOUR
+        maxidx[C.ids[k, ID_I]] = NO_NEIGHBOUR
+        maxidx[C.ids[k, ID_J]] = NO_NEIGHBOUR
     for a in range(C.n_act):
         k = C.act[a]
         if C.meta[k, M_FLAGS] & F_LIVE == 0:
             continue
-        i = C.ids[k, 0]
-        j = C.ids[k, 1]
+        i = C.ids[k, ID_I]
+        j = C.ids[k, ID_J]
         if role[i] == _ACTIVE and index[j] > maxidx[i]:
             maxidx[i] = index[j]
         if role[j] == _ACTIVE and index[i] > maxidx[j]:
@@ -89,19 +87,19 @@ def rule_kind(pk, cur, act_i, act_j, rec_i, rec_j, idx_i, idx_j, max_i, max_j):
 
 
 @njit(**EXACT_INLINE)
-def wanted_bond(k, C, B, maxidx):
+def wanted_bond(k, C, role, index, reconnect, maxidx):
     """:func:`rule_kind` of contact row k (bond kind it should have, -1 = keep)."""
-    i = C.ids[k, 0]
-    j = C.ids[k, 1]
+    i = C.ids[k, ID_I]
+    j = C.ids[k, ID_J]
     return rule_kind(
         C.meta[k, M_PAIRKIND],
         C.meta[k, M_KIND],
-        B.role[i] == _ACTIVE,
-        B.role[j] == _ACTIVE,
-        B.reconnect[i],
-        B.reconnect[j],
-        B.index[i],
-        B.index[j],
+        role[i] == _ACTIVE,
+        role[j] == _ACTIVE,
+        reconnect[i],
+        reconnect[j],
+        index[i],
+        index[j],
         maxidx[i],
         maxidx[j],
     )
@@ -139,20 +137,20 @@ def change_bond(k, want, C, quat):
 
 
 @njit(**EXACT_INLINE)
-def apply_rule(k, C, B, maxidx):
+def apply_rule(k, C, role, index, reconnect, maxidx, quat):
     """Apply the Sec. 3.3 rule to live contact k: create, keep or break its bond."""
-    want = wanted_bond(k, C, B, maxidx)
+    want = wanted_bond(k, C, role, index, reconnect, maxidx)
     if want < 0 or want == C.meta[k, M_KIND]:
         return
-    change_bond(k, want, C, B.quat)
+    change_bond(k, want, C, quat)
 
 
 @njit(**EXACT)
-def rule_pass(C, B, maxidx):
+def rule_pass(C, role, index, reconnect, maxidx, quat):
     """:func:`apply_rule` on every live row listed in ``C.act`` (after
     :func:`max_neighbour_index`)."""
     for a in range(C.n_act):
         k = C.act[a]
         if C.meta[k, M_FLAGS] & F_LIVE == 0:
             continue
-        apply_rule(k, C, B, maxidx)
+        apply_rule(k, C, role, index, reconnect, maxidx, quat)

@@ -52,6 +52,9 @@ from .layout import (
     BD_Q0,
     F_BROKEN,
     F_LIVE,
+    ID_CLS,
+    ID_I,
+    ID_J,
     M_ACTIVE,
     M_FLAGS,
     M_KIND,
@@ -328,7 +331,7 @@ def row_elastic_energy(k, C, P):
     st = C.state
     bd = C.state
     v = P.values
-    c = C.ids[k, 2]
+    c = C.ids[k, ID_CLS]
     fs2 = st[k, ST_FS] ** 2 + st[k, ST_FS + 1] ** 2 + st[k, ST_FS + 2] ** 2
     mb2 = bd[k, BD_MB] ** 2 + bd[k, BD_MB + 1] ** 2 + bd[k, BD_MB + 2] ** 2
     return elastic_energy_terms(
@@ -368,17 +371,24 @@ def start_contact(k, nx, ny, nz, C):
 def erase_contact(k, un, C, P):
     """Law2 erases k (-Fn > normalAdhesion); returns the elastic energy lost, J.
 
-    The springs' energy of the last step is lost (shear, moments). A bond also loses its
-    stretch energy, counted consistently with the trapezoidal works of the integrator:
-    Fn_prev^2/2kn + Fn_prev (un - un_prev)/2 (the work done on the normal spring during
-    the last step, whose force is not applied any more). An unbonded contact that
-    separates gives its normal energy back to the bodies (no loss).
+    The springs' energy of the last step is lost (shear, moments: :func:`elastic_energy_terms`
+    without the normal spring). A bond also loses its stretch energy, counted consistently
+    with the trapezoidal works of the integrator: Fn_prev^2/2kn + Fn_prev (un - un_prev)/2
+    (the work done on the normal spring during the last step, whose force is not applied
+    any more). An unbonded contact that separates gives its normal energy back to the
+    bodies (no loss).
     """
-    ikn = P.values[C.ids[k, 2], PT_IKN]
-    fn_prev = C.state[k, ST_FN]
-    loss = row_elastic_energy(k, C, P) - 0.5 * fn_prev * fn_prev * ikn
+    st = C.state
     if C.meta[k, M_KIND] != _NO_BOND:
-        loss += 0.5 * fn_prev * fn_prev * ikn + 0.5 * fn_prev * (un - C.state[k, ST_UN])
+        loss = row_elastic_energy(k, C, P) + 0.5 * st[k, ST_FN] * (un - st[k, ST_UN])
+    else:
+        v = P.values
+        c = C.ids[k, ID_CLS]
+        fs2 = st[k, ST_FS] ** 2 + st[k, ST_FS + 1] ** 2 + st[k, ST_FS + 2] ** 2
+        mb2 = st[k, BD_MB] ** 2 + st[k, BD_MB + 1] ** 2 + st[k, BD_MB + 2] ** 2
+        loss = elastic_energy_terms(
+            0.0, fs2, mb2, st[k, BD_MT], 0.0, v[c, PT_IKS], v[c, PT_IKR], v[c, PT_IKTW]
+        )
     clear_contact(k, C)
     C.state[k, ST_UN] = un
     return loss
@@ -390,7 +400,7 @@ def make_bond(k, kind, C, quat):
     strong bond stores the zero of its bending/twist angles (initRotations). Fs is kept."""
     C.meta[k, M_KIND] = kind
     if kind == _STRONG:
-        init_rotations(k, C.ids[k, 0], C.ids[k, 1], quat, C)
+        init_rotations(k, C.ids[k, ID_I], C.ids[k, ID_J], quat, C)
 
 
 @njit(**ARR)
@@ -414,8 +424,8 @@ def needs_fixed_bond(flags, kind, pair_kind, has_active):
 
 
 # ---------------------------------------------------------------------- the contact law
-@njit(**INL)
-def contact_row(k, C, P, B, dt, fric, frac, nbreak):
+@njit(**ARR)
+def contact_row(k, C, P, pos, vel, angvel, quat, radius, dt, fric, frac, nbreak):
     """Law2_ScGeom6D_CohFrictPhys_CohesionMoment::go on row k, every case (fragile=True).
 
     * geometry (Ig2_Sphere_Sphere_ScGeom): n, un = R1 + R2 - |d|; a non-live row becomes
@@ -429,19 +439,20 @@ def contact_row(k, C, P, B, dt, fric, frac, nbreak):
       dissipation in its trapezoidal form); then Fn < 0 is dropped;
     * strong bonds add :func:`bond_moments`; the loads are :func:`contact_loads`.
 
-    The fix-up of the rare events (:func:`ordinary_row` does the rest). Takes the running
-    (friction dissipation J, fracture loss J, bonds broken), so that the sums keep the row
-    order, and returns (the 9 loads of :func:`contact_loads`, fric, frac, nbreak).
+    The fix-up of the rare events (:func:`ordinary_row` does the rest), a real call out of
+    the row loop; it takes the body arrays it reads (not the whole BodyState: Numba passes
+    every array of a group to a non-inlined callee) and the running (friction dissipation
+    J, fracture loss J, bonds broken), so that the sums keep the row order, and returns
+    (the 9 loads of :func:`contact_loads`, fric, frac, nbreak).
     """
-    i = np.uint64(C.ids[k, 0])  # unsigned: no negative-index wraparound code
-    j = np.uint64(C.ids[k, 1])
-    c = np.uint64(C.ids[k, 2])
+    i = np.uint64(C.ids[k, ID_I])  # unsigned: no negative-index wraparound code
+    j = np.uint64(C.ids[k, ID_J])
+    c = np.uint64(C.ids[k, ID_CLS])
     v = P.values
     st = C.state
     bd = C.state
-    r1 = B.radius[i]
-    r2 = B.radius[j]
-    pos = B.pos
+    r1 = radius[i]
+    r2 = radius[j]
     nx, ny, nz, dist, un = sphere_geometry(
         pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], r1, r2
     )
@@ -451,7 +462,7 @@ def contact_row(k, C, P, B, dt, fric, frac, nbreak):
         start_contact(k, nx, ny, nz, C)
     m = C.meta
     if needs_fixed_bond(m[k, M_FLAGS], m[k, M_KIND], m[k, M_PAIRKIND], m[k, M_ACTIVE]):
-        make_bond(k, m[k, M_PAIRKIND], C, B.quat)  # fixed pair: Sec. 3.3
+        make_bond(k, m[k, M_PAIRKIND], C, quat)  # fixed pair: Sec. 3.3
     kind = m[k, M_KIND]
     fn = v[c, PT_KN] * un
     adh_n = v[c, PT_ADHN] if kind != _NO_BOND else 0.0
@@ -460,17 +471,16 @@ def contact_row(k, C, P, B, dt, fric, frac, nbreak):
             nbreak += 1
         frac += erase_contact(k, un, C, P)
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, fric, frac, nbreak
-    w1x = B.angvel[i, 0]
-    w1y = B.angvel[i, 1]
-    w1z = B.angvel[i, 2]
-    w2x = B.angvel[j, 0]
-    w2y = B.angvel[j, 1]
-    w2z = B.angvel[j, 2]
+    w1x = angvel[i, 0]
+    w1y = angvel[i, 1]
+    w1z = angvel[i, 2]
+    w2x = angvel[j, 0]
+    w2y = angvel[j, 1]
+    w2z = angvel[j, 2]
     fsx, fsy, fsz = rotate_shear(
         st[k, ST_FS], st[k, ST_FS + 1], st[k, ST_FS + 2], st[k, ST_N], st[k, ST_N + 1],
         st[k, ST_N + 2], nx, ny, nz, w1x + w2x, w1y + w2y, w1z + w2z, dt,
     )  # fmt: skip
-    vel = B.vel
     alpha = incident_alpha(un * v[c, PT_IRS])
     ux, uy, uz = shear_increment(
         vel[j, 0] - vel[i, 0], vel[j, 1] - vel[i, 1], vel[j, 2] - vel[i, 2],
@@ -497,7 +507,9 @@ def contact_row(k, C, P, B, dt, fric, frac, nbreak):
             nbreak += 1
             max_fs = max(0.0, fn * mu)
             mb2 = bd[k, BD_MB] ** 2 + bd[k, BD_MB + 1] ** 2 + bd[k, BD_MB + 2] ** 2
-            frac += 0.5 * (mb2 * v[c, PT_IKR] + bd[k, BD_MT] ** 2 * v[c, PT_IKTW])
+            frac += elastic_energy_terms(
+                0.0, 0.0, mb2, bd[k, BD_MT], 0.0, 0.0, v[c, PT_IKR], v[c, PT_IKTW]
+            )
             bd[k, BD_MB] = 0.0
             bd[k, BD_MB + 1] = 0.0
             bd[k, BD_MB + 2] = 0.0
@@ -522,7 +534,7 @@ def contact_row(k, C, P, B, dt, fric, frac, nbreak):
         else:
             fric += d
         if fn < 0.0:
-            frac += 0.5 * fn * fn * v[c, PT_IKN]
+            frac += elastic_energy_terms(fn, 0.0, 0.0, 0.0, v[c, PT_IKN], 0.0, 0.0, 0.0)
             fn = 0.0
     st[k, ST_FS] = fsx
     st[k, ST_FS + 1] = fsy
@@ -536,7 +548,6 @@ def contact_row(k, C, P, B, dt, fric, frac, nbreak):
     my = 0.0
     mz = 0.0
     if kind == _STRONG:
-        quat = B.quat
         mbx, mby, mbz, mt = bond_moments(
             quat[i, 0], quat[i, 1], quat[i, 2], quat[i, 3],
             bd[k, BD_Q0], bd[k, BD_Q0 + 1], bd[k, BD_Q0 + 2], bd[k, BD_Q0 + 3],
@@ -557,7 +568,7 @@ def contact_row(k, C, P, B, dt, fric, frac, nbreak):
 
 
 @njit(**INL)
-def ordinary_row(k, i, j, c, nx, ny, nz, un, r1, r2, C, P, B, dt):
+def ordinary_row(k, i, j, c, nx, ny, nz, un, r1, r2, C, P, vel, angvel, quat, dt):
     """The ordinary update of live row k: no new bond, no erasure, no sliding, a small
     rotation and overlap. Straight-line code but for the strong-bond moments.
 
@@ -579,8 +590,6 @@ def ordinary_row(k, i, j, c, nx, ny, nz, un, r1, r2, C, P, B, dt):
     bonded = kind != _NO_BOND
     fn = v[c, PT_KN] * un
     adh_n = v[c, PT_ADHN] if bonded else 0.0
-    angvel = B.angvel
-    vel = B.vel
     w1x = angvel[i, 0]
     w1y = angvel[i, 1]
     w1z = angvel[i, 2]
@@ -611,7 +620,7 @@ def ordinary_row(k, i, j, c, nx, ny, nz, un, r1, r2, C, P, B, dt):
     mt = 0.0
     large = False
     if strong:
-        q = B.quat
+        q = quat
         dw, dx, dy, dz = relative_rotation(
             q[i, 0], q[i, 1], q[i, 2], q[i, 3],
             bd[k, BD_Q0], bd[k, BD_Q0 + 1], bd[k, BD_Q0 + 2], bd[k, BD_Q0 + 3],
@@ -654,9 +663,13 @@ def ordinary_row(k, i, j, c, nx, ny, nz, un, r1, r2, C, P, B, dt):
 
 
 @njit(**ARR)
-def contact_forces(C, P, B, dt):
+def contact_forces(C, P, pos, vel, angvel, quat, radius, fc, tc, dt):
     """Law2_ScGeom6D_CohFrictPhys_CohesionMoment::go on every row, and the contact loads on
-    the bodies (``B.contact_force``, ``B.contact_torque``; Yade's ForceResetter first).
+    the bodies (``fc`` (N,3) N and ``tc`` (N,3) N m, BodyState.contact_force and
+    .contact_torque; Yade's ForceResetter first). The body arrays are those of
+    :class:`catomenv.physics.groups.BodyState`, passed one by one: a non-inlined Numba
+    function receives every array of a group argument, which costs more than this loop on
+    a small scene.
 
     Per row: :func:`sphere_geometry`; a non-live row with un < 0 is skipped; a live row
     takes :func:`ordinary_row`, and a row that needs more (a non-live row with un >= 0, a
@@ -665,8 +678,6 @@ def contact_forces(C, P, B, dt):
     body j, in row order (Yade's sign conventions, module docstring). Returns (friction
     dissipation J, fracture loss J, number of bonds broken).
     """
-    fc = B.contact_force
-    tc = B.contact_torque
     for b in range(fc.shape[0]):
         for c in range(3):
             fc[b, c] = 0.0
@@ -674,19 +685,18 @@ def contact_forces(C, P, B, dt):
     fric = 0.0
     frac = 0.0
     nbreak = 0
-    pos = B.pos
-    radius = B.radius
     for k in range(C.n):
-        i = np.uint64(C.ids[k, 0])
-        j = np.uint64(C.ids[k, 1])
+        i = np.uint64(C.ids[k, ID_I])
+        j = np.uint64(C.ids[k, ID_J])
         r1 = radius[i]
         r2 = radius[j]
         nx, ny, nz, dist, un = sphere_geometry(
             pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], r1, r2
         )
         if C.meta[k, M_FLAGS] & F_LIVE:
+            c = np.uint64(C.ids[k, ID_CLS])
             special, f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z = ordinary_row(
-                k, i, j, np.uint64(C.ids[k, 2]), nx, ny, nz, un, r1, r2, C, P, B, dt
+                k, i, j, c, nx, ny, nz, un, r1, r2, C, P, vel, angvel, quat, dt
             )
         else:
             if un < 0.0:
@@ -694,7 +704,7 @@ def contact_forces(C, P, B, dt):
             special = True
         if special:
             f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z, fric, frac, nbreak = contact_row(
-                k, C, P, B, dt, fric, frac, nbreak
+                k, C, P, pos, vel, angvel, quat, radius, dt, fric, frac, nbreak
             )
         fc[i, 0] += f1x
         fc[i, 1] += f1y

@@ -27,6 +27,9 @@ from .layout import (
     BD_MT,
     EN_VPREV,
     F_LIVE,
+    ID_CLS,
+    ID_I,
+    ID_J,
     M_FLAGS,
     PT_IKN,
     PT_IKR,
@@ -73,7 +76,7 @@ def live_elastic_energy(C, P, dynamic, dynamic_only):
     for k in range(C.n):
         if C.meta[k, M_FLAGS] & F_LIVE == 0:
             continue
-        if dynamic_only and not (dynamic[C.ids[k, 0]] or dynamic[C.ids[k, 1]]):
+        if dynamic_only and not (dynamic[C.ids[k, ID_I]] or dynamic[C.ids[k, ID_J]]):
             continue
         e += row_elastic_energy(k, C, P)
     return e
@@ -91,7 +94,7 @@ def elastic_parts(C, P):
     bd = C.state
     v = P.values
     for k in range(C.n):
-        c = C.ids[k, 2]
+        c = C.ids[k, ID_CLS]
         fs2 = st[k, ST_FS] ** 2 + st[k, ST_FS + 1] ** 2 + st[k, ST_FS + 2] ** 2
         mb2 = bd[k, BD_MB] ** 2 + bd[k, BD_MB + 1] ** 2 + bd[k, BD_MB + 2] ** 2
         en += elastic_energy_terms(st[k, ST_FN], 0.0, 0.0, 0.0, v[c, PT_IKN], 0.0, 0.0, 0.0)

@@ -251,7 +251,7 @@ def newton_tracked(vel, angvel, pos, mass, inertia, inv_mass, inv_inertia, dynam
     return w_damp, w_tq, w_ext, w_kin, w_con
 
 
-@njit(**EXACT_INLINE)
+@njit(**EXACT)
 def integrate(B, pos_build, R, p):
     """One NewtonIntegrator step for all bodies (see the module docstring).
 

@@ -25,6 +25,7 @@ from .layout import (
     EN_DRIFT,
     EN_VPREV,
     F_LIVE,
+    ID_CLS,
     ID_I,
     ID_J,
     M_FLAGS,
@@ -186,7 +187,7 @@ class Simulation:
         # time step: P-wave estimate and the rotation limit of the initial strong bonds
         c = self.contacts()
         strong = c["kind"] == STRONG
-        cls = self._C.ids[self._live(), 2][strong]
+        cls = self._C.ids[self._live(), ID_CLS][strong]
         k_rot = np.maximum(self._P.values[cls, PT_KR], self._P.values[cls, PT_KTW])
         self.pwave_dt = critical_dt(b)
         self.rotational_dt = rotational_dt(
@@ -236,8 +237,8 @@ class Simulation:
         """Largest initial overlap of a pair with a dynamic body (``initial_overlap``);
         refused above DEMParams.max_initial_overlap (relative to the smaller radius)."""
         b = self.bodies
-        i = self._C.ids[: self._C.n, 0].astype(np.int64)
-        j = self._C.ids[: self._C.n, 1].astype(np.int64)
+        i = self._C.ids[: self._C.n, ID_I].astype(np.int64)
+        j = self._C.ids[: self._C.n, ID_J].astype(np.int64)
         d = np.linalg.norm(b.pos[j] - b.pos[i], axis=1)
         rmin = np.minimum(b.radius[i], b.radius[j])
         un = b.radius[i] + b.radius[j] - d

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from numba import njit, typeof
 
-from ._jit import EXACT, EXACT_INLINE
+from ._jit import EXACT
 from .cohesion import apply_rule, max_neighbour_index, rule_pass, set_bond
 from .contact import contact_forces, pair_geometry, sphere_geometry, start_contact
 from .energy import ledger_sum
@@ -38,6 +38,8 @@ from .layout import (
     A_REF,
     A_TIME,
     F_LIVE,
+    ID_I,
+    ID_J,
     M_ACTIVE,
     M_FLAGS,
     M_KIND,
@@ -57,17 +59,15 @@ from .state import NO_BOND
 _NO_BOND = int(NO_BOND)
 
 
-@njit(**EXACT_INLINE)
-def start_new_contacts(C, B):
+@njit(**EXACT)
+def start_new_contacts(C, pos, radius):
     """Create the interactions of active-module rows that came into contact (un >= 0)."""
-    pos = B.pos
-    radius = B.radius
     for a in range(C.n_act):
         k = C.act[a]
         if C.meta[k, M_FLAGS] & F_LIVE:
             continue
-        i = C.ids[k, 0]
-        j = C.ids[k, 1]
+        i = C.ids[k, ID_I]
+        j = C.ids[k, ID_J]
         nx, ny, nz, dist, un = sphere_geometry(
             pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], radius[i], radius[j]
         )
@@ -76,15 +76,14 @@ def start_new_contacts(C, B):
 
 
 @njit(**EXACT)
-def cohesion_pass(C, B, maxidx):
+def cohesion_pass(C, role, index, reconnect, maxidx, quat):
     """Sec. 3.3 rule on every live row with an active module (after max_neighbour_index).
 
-    A real call: Numba's IR inlining of this function (or of max_neighbour_index and
-    rule_pass) into run_steps changed the results of the bit-for-bit comparison scenes
-    (not investigated further), so it stays out of line; it runs only with active modules.
+    A real call (see :mod:`catomenv.physics._jit` on Numba's IR inlining); it runs only
+    with active modules.
     """
-    max_neighbour_index(C, B, maxidx)
-    rule_pass(C, B, maxidx)
+    max_neighbour_index(C, role, index, maxidx)
+    rule_pass(C, role, index, reconnect, maxidx, quat)
 
 
 @njit(**EXACT)
@@ -108,9 +107,11 @@ def run_steps(nsteps, B, C, P, S, R, p):
         return 0, RUN_UNSTABLE
     for s in range(nsteps):
         if C.n_act > 0:
-            start_new_contacts(C, B)
-            cohesion_pass(C, B, S.maxidx)
-        fric, frac, nbreak = contact_forces(C, P, B, dt)
+            start_new_contacts(C, B.pos, B.radius)
+            cohesion_pass(C, B.role, B.index, B.reconnect, S.maxidx, B.quat)
+        fric, frac, nbreak = contact_forces(
+            C, P, B.pos, B.vel, B.angvel, B.quat, B.radius, B.contact_force, B.contact_torque, dt
+        )
         ACC[A_FRIC] += fric
         ACC[A_FRAC] += frac
         IST[S_NBREAK] += nbreak
@@ -135,17 +136,17 @@ def initial_bonds(C, B, maxidx, tol):
     table's bond; active modules follow the index rule)."""
     radius = B.radius
     for k in range(C.n):
-        i = C.ids[k, 0]
-        j = C.ids[k, 1]
+        i = C.ids[k, ID_I]
+        j = C.ids[k, ID_J]
         nx, ny, nz, dist, un = pair_geometry(i, j, B.pos, radius)
         if C.meta[k, M_FLAGS] & F_LIVE == 0 and un >= -tol * min(radius[i], radius[j]):
             start_contact(k, nx, ny, nz, C)
-    max_neighbour_index(C, B, maxidx)
+    max_neighbour_index(C, B.role, B.index, maxidx)
     for k in range(C.n):
         if C.meta[k, M_FLAGS] & F_LIVE == 0:
             continue
         if C.meta[k, M_ACTIVE]:
-            apply_rule(k, C, B, maxidx)
+            apply_rule(k, C, B.role, B.index, B.reconnect, maxidx, B.quat)
         elif C.meta[k, M_PAIRKIND] != _NO_BOND and C.meta[k, M_KIND] == _NO_BOND:
             set_bond(k, C.meta[k, M_PAIRKIND], C, B.quat)
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .layout import F_LIVE, M_FLAGS, ST_FN, ST_FS, ST_N, ST_UN
+from .layout import F_LIVE, ID_I, ID_J, M_FLAGS, ST_FN, ST_FS, ST_N, ST_UN
 
 
 @njit(cache=True, error_model="numpy")
@@ -28,8 +28,8 @@ def body_stress(radius, C):
     for k in range(C.n):
         if C.meta[k, M_FLAGS] & F_LIVE == 0:
             continue
-        i = C.ids[k, 0]
-        j = C.ids[k, 1]
+        i = C.ids[k, ID_I]
+        j = C.ids[k, ID_J]
         un = st[k, ST_UN]
         for p in range(3):
             nv[p] = st[k, ST_N + p]  # normal of the last force evaluation
