@@ -30,9 +30,9 @@ Performance notes: the loop is latency-bound (geometry -> sqrt -> division -> no
 shear rotation and increment -> loads, about 100 cycles per bonded row, with ~170
 floating-point operations that keep the core's schedulers full, so consecutive rows
 barely overlap). Splitting it into a law pass writing per-row loads, a fix-up pass and a
-per-body reduction, or integrating each body right after its own rows, measured 10-45 %
-slower on this machine (the per-row loads are 72 extra bytes per update written and read
-back, and Numba passes every array of a group to a non-inlined callee). The kernels are
+per-body reduction measured 8-13 % slower on this machine (the per-row loads are 72 B
+more per update, written and read back); integrating each body right after its own rows
+(possible because rows are sorted by i < j) 13 % slower. The kernels are
 compiled without reference counting and with FMA contraction (:mod:`catomenv.physics._jit`:
 ``HOT``), which rounds differently from unfused code at the last-ulp level; Float32 is not
 an option (the overlap R1 + R2 - |d| cancels, |w| dt ~ 1e-9 rad is below its resolution).
