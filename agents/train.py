@@ -16,7 +16,7 @@ Config keys (YAML mapping):
   ``num_cpus_per_env_runner``, ``sample_timeout_s``, ``rollout_fragment_length``,
   ``address``, ``num_cpus``). The same YAML trains on either engine.
 * ``algo``: "ppo" or "sac".
-* ``env_id``: a registered id (e.g. ``catomenv/PumpActuator-v0``); ``env_kwargs``: its
+* ``env_id``: a registered id (e.g. ``catomenv/PumpActuator-v1``); ``env_kwargs``: its
   kwargs (scene size, mu, task, w_energy, ...).
 * ``multiagent`` (default false): train one parameter-shared policy over the PettingZoo
   ``catomenv.parallel_env`` (one agent per active catom) through SuperSuit; then

@@ -4,34 +4,42 @@ So one evaluation loop (``agents/evaluate.py``) runs all of them and trained SB3
 All work on the flat Box observation / action of the Gymnasium envs (single or batched:
 an obs of shape ``(n_obs,)`` gives an action ``(2 n,)``, an obs ``(k, n_obs)`` gives
 ``(k, 2 n)``); the number of active modules is read from the obs length
-(``n_obs = 7 n + 6``, the columns of :mod:`catomenv.envs.spec`).
+(``n_obs = N_MOD n + N_GLOB``, the columns of :mod:`catomenv.envs.spec`).
 
 * :class:`FixedSchedule`: the paper's schedule (Sec. 3.2-3.3): every active module at
-  +tau in its rolling direction, highest-index reconnection (the all-ones action).
+  +tau in its rolling direction, highest-index reconnection (the all-zeros action).
 * :class:`RandomPolicy`: uniform actions in [-1, 1] from its own seeded generator.
 * :class:`CallableSchedule`: your own hand-coded schedule as a Python callable
-  ``fn(modules, globals) -> (u_tau, u_rec)`` where ``modules`` is the (n, 7) feature
-  table and ``globals`` the 6 globals (both documented in catomenv.envs.core), and
-  ``u_tau``, ``u_rec`` are arrays (n,) or scalars in [-1, 1].
+  ``fn(modules, globals) -> (u_tau, u_rec)`` where ``modules`` is the (n, N_MOD) feature
+  table and ``globals`` the N_GLOB globals (both documented in catomenv.envs.spec), and
+  ``u_tau``, ``u_rec`` are arrays (n,) or scalars in [-1, 1] in the action encoding
+  (:data:`catomenv.envs.spec.ACTION_DOC`: 0, 0 is the paper's rule).
 * :class:`RuleSchedule`: a schedule of per-module rules (torque and reconnection by phase
   and status), usually loaded from YAML with :func:`load_schedule`. Format::
 
       name: my-schedule
       rules:                    # first matching rule wins, per module
         - when:                 # all conditions optional
-            status: [engaged]   # any of engaged, stuck, released, deactivated
+            status: [engaged]   # any of engaged, stuck, released, deactivated, idle
             phase: [0.8, 1.0]   # normalised phase interval [lo, hi)
             attachment: [0, 1]  # normalised attachment interval [lo, hi]
             cycle_phase: [0, 1] # global (dH mod 2r)/2r interval [lo, hi)
-          torque: 0.0           # u_tau in [-1, 1]
+          torque: 0.0           # tau_i / tau in [-1, 1] (1: the paper's +tau)
           reconnect: index      # index | hold | release
         - torque: 1.0           # a rule without 'when' matches everything
           reconnect: index
 
-  ``configs/schedules/paper_positive_work.yaml`` ships a variant of the paper's rule:
-  no torque close to the alignment point, where a module's local efficiency
-  f_I(h, mu) / f_I(h, 0) is low, so the torque only acts where it does net positive work
-  at an energy weight of about 0.5.
+  A module no rule matches gets no torque and holds. ``torque`` is the physical torque
+  fraction, not the action's u_tau (the rules are converted with
+  :func:`catomenv.envs.spec.u_of_torque`).
+
+  ``configs/schedules/paper_positive_work.yaml`` ships a variant of the paper's rule for
+  mechanism M-I (the square actuator and the M-I primitive): no torque close to the
+  alignment point, where a module's local efficiency f_I(h, mu) / f_I(h, 0) is low, so the
+  torque acts only where it does net positive work for the design energy weight
+  w_energy = 0.8 (:data:`POSITIVE_WORK_W_ENERGY`; the file's comment derives it). It is
+  not a pump schedule (the pump's phase means another angle), and in the DEM square it
+  fires only where the modules reach that phase.
 """
 
 from __future__ import annotations
@@ -41,6 +49,7 @@ from collections.abc import Callable
 import numpy as np
 
 from .envs import spec
+from .envs.spec import u_of_torque
 from .errors import ConfigError
 from .validation import check_keys, check_real
 
@@ -48,7 +57,12 @@ N_MOD = spec.N_MODULE_FEATURES
 N_GLOB = spec.N_GLOBAL_FEATURES
 STATUS_NAMES = {k: spec.MODULE_FEATURES.index(k) for k in ("engaged", "stuck", "released",
                                                            "deactivated")}  # fmt: skip
-RECONNECT_U = {"index": 1.0, "hold": 0.0, "release": -1.0}
+STATUS_NAMES["idle"] = spec.MODULE_FEATURES.index("idle")
+#: u_rec of each reconnection name (spec.ACTION_DOC)
+RECONNECT_U = {"index": spec.RECONNECT_TO_U[0], "hold": spec.RECONNECT_TO_U[1],
+               "release": spec.RECONNECT_TO_U[2]}  # fmt: skip
+#: the energy weight configs/schedules/paper_positive_work.yaml is designed for
+POSITIVE_WORK_W_ENERGY = 0.8
 
 
 def _n_active(n_obs: int) -> int:
@@ -76,17 +90,17 @@ class Policy:
 
 
 class FixedSchedule(Policy):
-    """The paper's fixed schedule: u_tau = +1 (torque +tau), u_rec = +1 (index rule)."""
+    """The paper's fixed schedule: the zero action (torque +tau, the index rule)."""
 
     name = "fixed"
 
     def act(self, obs):
-        return np.ones(2 * _n_active(obs.shape[-1]), dtype=np.float32)
+        return np.zeros(2 * _n_active(obs.shape[-1]), dtype=np.float32)
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
         o = np.asarray(obs)
         n = _n_active(o.shape[-1])
-        return np.ones(o.shape[:-1] + (2 * n,), dtype=np.float32), state
+        return np.zeros(o.shape[:-1] + (2 * n,), dtype=np.float32), state
 
 
 class RandomPolicy(Policy):
@@ -103,7 +117,7 @@ class RandomPolicy(Policy):
 
 
 class CallableSchedule(Policy):
-    """A user schedule ``fn(modules (n, 7), globals (6,)) -> (u_tau, u_rec)``."""
+    """A user schedule ``fn(modules (n, N_MOD), globals (N_GLOB,)) -> (u_tau, u_rec)``."""
 
     def __init__(self, fn: Callable, name: str = "callable"):
         if not callable(fn):
@@ -173,6 +187,7 @@ class RuleSchedule(Policy):
                 else None,
             }
             torque = check_real(f"{where}.torque", rule.get("torque", 1.0), -1.0, 1.0)
+            torque = float(u_of_torque(torque))
             rec = rule.get("reconnect", "index")
             if rec not in RECONNECT_U:
                 raise ConfigError(
@@ -184,8 +199,9 @@ class RuleSchedule(Policy):
         n = _n_active(obs.shape[-1])
         m = obs[: N_MOD * n].reshape(n, N_MOD)
         cyc = float(obs[N_MOD * n + spec.CYCLE_PHASE])
-        u_tau = np.zeros(n, dtype=np.float32)
-        u_rec = np.zeros(n, dtype=np.float32)  # default when no rule matches: 0 torque, hold
+        # default when no rule matches: no torque, hold
+        u_tau = np.full(n, u_of_torque(0.0), dtype=np.float32)
+        u_rec = np.full(n, RECONNECT_U["hold"], dtype=np.float32)
         done = np.zeros(n, dtype=bool)
         for cond, torque, rec in self.rules:
             ok = ~done

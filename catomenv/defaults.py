@@ -207,10 +207,12 @@ APPROACH_KEYS = ("speed", "creep_s0", "creep_steps", "unbalanced_tol", "force_rt
 #: analytic fidelity only, the DEM fidelities accept and ignore it
 FORCE_CAP = _real(20.0, 1.0, 1e6)
 _COMMON = {"E": MODULE["E"], "r": MODULE["r"], "tau": ACTUATION["tau"], "force_cap": FORCE_CAP}
-#: the backends' mu: [0, 1] for the M-I scenes; [0, 0.3] for the pump, whose Eq. (25) with
-#: the sliding signs of Eqs. (30)-(32) assumes no wedging, mu < mu-bar = 0.316 (A.2.1)
+#: the backends' mu: [0, 1] for the M-I scenes; [0, 2] for the pump, the configs' range
+#: (MODULE["mu"]). Above mu-bar = 0.316 (Appendix A.2.1) the rigid model of the pump can
+#: wedge (a non-positive denominator of Eq. (25): catomenv.analytic's inf); the analytic
+#: backend then reports the capped force and the envs' ``wedged`` flag (catomenv.envs.spec)
 MU_M1 = _real(0.1, 0.0, 1.0)
-MU_PUMP = _real(0.04, 0.0, 0.3)
+MU_PUMP = _real(0.04, 0.0, 2.0)
 BACKEND_SCENE = {
     "square": {"Nz": _int(8, SQUARE_MIN_NZ, 512), "Nx": SCENE["Nx"],
                "window": _int(1, 1, 2), "mu": MU_M1, **_COMMON},  # fmt: skip
@@ -223,11 +225,32 @@ BACKEND_SCENE = {
 #: at least one to roll onto, at most the lattices' 512 (as Nz)
 DEM_SCENE_LIMITS = {"n_reattach": (1, 512), "n_cycles": (1, 512)}
 
+# ----------------------------------------------------------------------- bond strengths
+#: Strength of a weak (active, electrostatic) connection, N, in tension and in shear
+#: (Yade's normalCohesion and shearCohesion times r^2, catomenv.physics.MaterialTable).
+#: Sec. 2: "The maximum force of cohesion between two such modules is several uN, which is
+#: enough to hold about 1000 modules aligned vertically (a 13 cm-high column)": the weight
+#: of 1000 modules of 0.69 ug, 1000 * 0.69e-9 kg * 9.81 m/s^2 = 6.77 uN (27.5 tau/r).
+WEAK_BOND_STRENGTH = 1000 * MASS_MODULE * 9.81
+#: strong (fixed) connections: Sec. 1, electropermanent magnets, "their connection strength
+#: can be several times greater" -- three times the weak one (20.3 uN, 82.6 tau/r)
+STRONG_TO_WEAK = 3.0
+#: The envs' DEM backends (elastic, rigid-frames) give their bonds these physical strengths
+#: by default (``weak_strength`` kwarg, N; strong = STRONG_TO_WEAK x weak): a held weak bond
+#: under load breaks and the module is released, instead of stretching without limit. The
+#: measurement configs and programs keep the paper's setting (Sec. 3.2, Remark: "the
+#: cohesion parameters are set high enough to prevent contact breaking"): unbreakable
+#: bonds (``weak_strength=None`` in an env), so the reproduced figures do not move. Under
+#: the paper's fixed schedule the weak bonds of the env scenes carry at most 9 tau/r (pump
+#: Nz = 10, mu = 0.04), 23 tau/r (mu = 0.2) and 27.1 tau/r of shear (mu = 0.3, jammed), the
+#: square 4x1 and 8x2 at most 2.5 tau/r: below the strength (docs/rl.md, "Bond strength").
+BOND_STRENGTH_ENV = WEAK_BOND_STRENGTH
+
 #: DEM keyword arguments of the env backends (elastic, rigid-frames): the module, the
-#: integrator and one increment of the program
+#: integrator, one increment of the program and the bonds' strength
 DEM_KWARGS = ("ks_ratio", "damping", "dt_safety", "mass", "creep_s0", "creep_steps",
               "creep_profile", "unbalanced_tol", "force_rtol", "speed",
-              "max_relax_steps")  # fmt: skip
+              "max_relax_steps", "weak_strength")  # fmt: skip
 #: their defaults where they differ from MODULE, DEM and PROGRAM, per scene ("all": every
 #: scene). As the shipped scene configs: the smooth final approach and dt_safety = 0.8;
 #: square: creep_s0 = 10 and tolerances 1e-3 (the elastic frames' compliance, see
@@ -248,7 +271,14 @@ ENV_DEM = {
 ENV_DEM_LIMITS = {"max_relax_steps": (100, 10**9)}
 
 
+#: the weak connections' strength of the env backends, N (None: unbreakable, the paper's
+#: simulation setting); strong ones STRONG_TO_WEAK times it
+WEAK_STRENGTH = _real(BOND_STRENGTH_ENV, 0.0, 1.0, "N", lo_open=True)
+
+
 def _dem_param(name: str) -> Param:
+    if name == "weak_strength":
+        return WEAK_STRENGTH
     for table in (MODULE, DEM, PROGRAM):
         if name in table:
             return table[name]
@@ -285,22 +315,34 @@ def backend_kwargs(scene: str, kw: Mapping, dem: bool = False) -> dict[str, Any]
         p = _dem_param(k)
         if k in ENV_DEM_LIMITS:
             p = Param(p.default, *ENV_DEM_LIMITS[k], kind=p.kind)
-        out[k] = p.check(k, kw.get(k, dflt[k]))
+        v = kw.get(k, dflt[k])
+        out[k] = None if (k == "weak_strength" and v is None) else p.check(k, v)
     return out
 
 
 # ------------------------------------------------------------------------ environments
 #: steps per cycle of 2r at the default wall increment (dH = 2r / ENV_STEPS_PER_CYCLE)
 ENV_STEPS_PER_CYCLE = 32
-#: default payload of the lift task, per module, in units of tau / r
-ENV_PAYLOAD_PER_MODULE = 0.5
-#: default max_steps = ENV_MAX_STEPS_FACTOR * ceil(stroke / dH) + stall_limit
-ENV_MAX_STEPS_FACTOR = 2
+#: default lift payload: this fraction of the scene's lift capacity, the minimum over the
+#: stroke of the rigid model's force under the paper's rule (catomenv.envs.reference), so
+#: that the fixed schedule lifts it over the whole stroke and a policy has room above it
+ENV_PAYLOAD_FRACTION = 0.8
+#: default max_steps = ceil(ENV_MAX_STEPS_FACTOR[task] * n_stroke) + stall_limit, n_stroke
+#: the steps that cover the stroke (quasi-static: stroke / dH; dynamic: stroke / (v
+#: control_interval dt)). A push episode moves the wall every step; a lift episode may
+#: stall, hence twice the steps
+ENV_MAX_STEPS_FACTOR = {"push": 1.0, "lift": 2.0}
+#: |reward_force| <= ENV_REWARD_BOUND and reward_energy >= -w_energy ENV_REWARD_BOUND
+#: (units of tau/r per module): far above what any scene's physics reaches under the paper's
+#: schedule (the analytic model caps a module at force_cap = 20; the DEM primitive peaks at
+#: 55 tau/r at its alignment point; a held weak bond breaks at 27.5 tau/r), so it only
+#: bounds what no physical state should give (an unstable or exotic DEM state)
+ENV_REWARD_BOUND = 100.0
 ENV = {
     "task": _choice("push", ("push", "lift")),
     # wall increment per step (m): (0, r]; None: 2r / ENV_STEPS_PER_CYCLE
     "dH": _real(None, 0.0, None, "m", lo_open=True),
-    # lift payload (N) >= 0; None: ENV_PAYLOAD_PER_MODULE * n_active * tau / r
+    # lift payload (N) >= 0; None: ENV_PAYLOAD_FRACTION * the scene's lift capacity
     "payload": _real(None, 0.0, None, "N"),
     "w_energy": _real(0.0, 0.0, 1e3),
     "time_mode": _choice("quasi_static", ("quasi_static", "dynamic")),
@@ -309,7 +351,7 @@ ENV = {
     # wall speed of the dynamic time mode: at 1e-3 m/s the Cundall-damped DEM modules of
     # the primitive and the pump cannot keep up with the wall and lose contact
     "wall_velocity": _real(1e-4, 0.0, 10.0, "m/s", lo_open=True),
-    # None: ENV_MAX_STEPS_FACTOR * ceil(stroke / dH) + stall_limit
+    # None: ceil(ENV_MAX_STEPS_FACTOR[task] * n_stroke) + stall_limit
     "max_steps": _int(None, 1, 10**9),
     "stall_limit": _int(8, 1, 10**6),
     "random_start": Param(False, kind="bool"),
@@ -337,6 +379,12 @@ __all__ = [
     "ENV_DEM",
     "ENV_DEM_LIMITS",
     "ENV",
+    "ENV_PAYLOAD_FRACTION",
+    "ENV_MAX_STEPS_FACTOR",
+    "ENV_REWARD_BOUND",
+    "WEAK_BOND_STRENGTH",
+    "STRONG_TO_WEAK",
+    "BOND_STRENGTH_ENV",
     "backend_kwargs",
     "env_dem_defaults",
 ]

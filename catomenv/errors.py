@@ -31,6 +31,11 @@ class InstabilityError(CatomenvError, RuntimeError):
         self.quantity = quantity
 
 
+class ResetNeeded(CatomenvError, RuntimeError):
+    """An env was stepped after its episode ended (terminated or truncated) or before its
+    first reset: call ``reset()``."""
+
+
 class WedgedError(CatomenvError):
     """A quasi-static program could not proceed because the structure is wedged by friction."""
 

@@ -2,7 +2,7 @@
 # module (reward = F / (Nz tau / r), catomenv.envs.core). About 2-3 minutes on 2 CPU cores.
 #   python agents/train.py configs/train_ppo_pump.yaml
 algo: ppo
-env_id: catomenv/PumpActuator-v0
+env_id: catomenv/PumpActuator-v1
 env_kwargs:
   Nz: 6
   mu: 0.04

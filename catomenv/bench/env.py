@@ -24,11 +24,11 @@ from ..errors import ConfigError
 TITLE = "env steps/s per scene and fidelity (gym.make single, native vector env)"
 
 SCENES = {
-    "square-4x1": ("catomenv/SquareActuator-v0", {"Nz": 4, "Nx": 1}),
-    "square-8x2": ("catomenv/SquareActuator-v0", {"Nz": 8, "Nx": 2}),
-    "pump-4": ("catomenv/PumpActuator-v0", {"Nz": 4}),
-    "pump-10": ("catomenv/PumpActuator-v0", {"Nz": 10}),
-    "primitive": ("catomenv/PrimitiveMI-v0", {}),
+    "square-4x1": ("catomenv/SquareActuator-v1", {"Nz": 4, "Nx": 1}),
+    "square-8x2": ("catomenv/SquareActuator-v1", {"Nz": 8, "Nx": 2}),
+    "pump-4": ("catomenv/PumpActuator-v1", {"Nz": 4}),
+    "pump-10": ("catomenv/PumpActuator-v1", {"Nz": 10}),
+    "primitive": ("catomenv/PrimitiveMI-v1", {}),
 }
 
 
@@ -50,7 +50,7 @@ def _single(env_id, kw, steps, warmup=50, fixed=False):
     rng = np.random.default_rng(0)
     acts = rng.uniform(-1, 1, size=(1024,) + env.action_space.shape).astype(np.float32)
     if fixed:
-        acts[:] = 1.0  # the paper's fixed schedule
+        acts[:] = 0.0  # the paper's fixed schedule (the zero action)
     env.reset(seed=0)
     for j in range(warmup):  # warm-up (compile / load cache)
         _, _, te, tr, _ = env.step(acts[j])

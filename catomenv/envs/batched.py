@@ -12,6 +12,7 @@ scratch row per chunk); the numbers do not depend on it.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -19,6 +20,7 @@ from numba import njit, prange
 
 from .._numba import INLINE, KERNEL, bind, invalidate_stale_kernels
 from ..fidelity.analytic_backend import increment, phase, scratch_row
+from ..fidelity.base import STATUS_ENGAGED, STATUS_IDLE
 from .spec import TASK_LIFT, n_obs
 from .step import (
     count_status,
@@ -42,14 +44,15 @@ class Controls(NamedTuple):
 
 
 @njit(**INLINE)
-def observe_copy(e, obs, st, p, ep, F, t, stall):
-    """Observation of copy e from its state (module rows and globals); (engaged, all
-    deactivated)."""
+def observe_copy(e, obs, st, p, ep, F, t, stall, jammed, wedged):
+    """Observation of copy e from its state (module rows and globals). The rigid model's
+    pushing contacts slide: ``sliding`` is set for every touching module."""
     row = obs[e]
     for i in range(st.status.shape[1]):
         s = st.status[e, i]
-        write_module_obs(row, i, phase(p, st.alpha[e, i], s), st.att[e, i], st.fmod[e, i], s, ep)
-    write_global_obs(row, st.H[e], F, t, stall, ep)
+        f = st.fmod[e, i]
+        write_module_obs(row, i, phase(p, st.alpha[e, i], s), st.att[e, i], f, s, f > 0.0, ep)
+    write_global_obs(row, st.H[e], F, t, stall, jammed, wedged, ep)
 
 
 @njit(**KERNEL)
@@ -61,15 +64,18 @@ def step_range(lo, hi, ch, actions, obs, st, p, scr, ctl, ep, cnt, res):
     for e in range(lo, hi):
         decode_actions(actions[e], ep.tau, torque, mode)
         H_new = st.H0[e] + (st.nmov[e] + 1) * ep.dH
-        F, W, moved = increment(p, sc, st.H[e], H_new, True, lift, ep.payload, st.att[e],
-                                st.status[e], st.alpha[e], st.fmod[e], torque, mode)  # fmt: skip
+        F, W, moved, wedged = increment(p, sc, st.H[e], H_new, True, lift, ep.payload,
+                                        st.att[e], st.status[e], st.alpha[e], st.fmod[e],
+                                        torque, mode)  # fmt: skip
         if moved:
             st.nmov[e] += 1
             st.H[e] = H_new
         st.cum_work[e] += W
-        n_eng, dead = count_status(st.status[e])
-        end_step(e, F, W, ep.dH, moved, n_eng, dead, st.H[e], ep, cnt, res)
-        observe_copy(e, obs, st, p, ep, F, cnt.t[e], cnt.stall[e])
+        n_eng, dead = count_status(st.status[e], st.fmod[e])
+        # the rigid model is its own reference: no jam (ref NaN), wedged from the kernel
+        end_step(e, F, W, ep.dH, moved, n_eng, dead, st.H[e], False, math.nan, wedged, ep,
+                 cnt, res)  # fmt: skip
+        observe_copy(e, obs, st, p, ep, F, cnt.t[e], cnt.stall[e], False, wedged)
 
 
 @njit(**KERNEL)
@@ -97,7 +103,7 @@ def reset_observe(mask, obs, st, p, ep, cnt):
         if mask[e]:
             cnt.t[e] = 0
             cnt.stall[e] = 0
-            observe_copy(e, obs, st, p, ep, 0.0, 0, 0)
+            observe_copy(e, obs, st, p, ep, 0.0, 0, 0, False, False)
 
 
 class AnalyticEnvBatch:
@@ -149,6 +155,18 @@ class AnalyticEnvBatch:
         if f is None:
             f = self._bound[actions.dtype] = bind(self._kernel, *args)
         f(*args)
+
+
+    def module_info(self, e: int = 0) -> dict[str, np.ndarray]:
+        """Per-module state of copy ``e`` after the last step (keys:
+        :data:`catomenv.envs.core.MODULE_INFO`; the rigid model's pushing contacts slide)."""
+        st = self.backend.state
+        f = st.fmod[e].copy()
+        status = np.where((st.status[e] == STATUS_ENGAGED) & ~(f > 0.0), STATUS_IDLE,
+                          st.status[e]).astype(np.int8)  # fmt: skip
+        return {"module_status": status, "module_contact_force": f,
+                "module_touching": f > 0.0, "module_sliding": f > 0.0,
+                "module_partner": st.att[e].copy()}  # fmt: skip
 
 
 # --- finiteness of a batch of actions --------------------------------------------------

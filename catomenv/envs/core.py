@@ -15,12 +15,15 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..errors import ConfigError
+from ..errors import ConfigError, InstabilityError, ResetNeeded
 from ..fidelity import make_backend
+from ..fidelity.base import STATUS_ENGAGED, STATUS_IDLE
 from ..validation import check_choice, check_keys, check_real
 from .spec import (
+    END_CAUSES,
     GLOBAL_FEATURE_DOC,
     MODULE_FEATURE_DOC,
+    MODULE_INFO,
     N_GLOBAL_FEATURES,
     N_MODULE_FEATURES,
     RECONNECT_TO_U,
@@ -28,27 +31,33 @@ from .spec import (
     feature_table,
     n_obs,
     observation_structure,
+    u_of_torque,
 )
 
 COMMON_DOC = """
     ## Action Space
 
     As made by ``gym.make``: ``Box(-1, 1, (2 * n_active,), float32)``, interleaved per
-    active module ``i`` (the backend's fixed module order):
+    active module ``i`` (the backend's fixed module order). **The zero action is the
+    paper's fixed schedule** (Sec. 3.2-3.3): every module at +tau with the highest-index
+    reconnection rule, so an untrained policy (action mean 0) starts from the baseline and
+    explores around it.
 
-    | index      | name    | decoding                                                       |
+    | index      | name    | decoding (catomenv.envs.spec.ACTION_DOC)                       |
     |------------|---------|----------------------------------------------------------------|
-    | ``2i``     | u_tau   | torque ``tau_i = clip(u, -1, 1) * tau`` (N m), + = rolling     |
-    |            |         | direction that elongates the actuator, - = resist              |
+    | ``2i``     | u_tau   | torque ``tau_i = clip(1 + 2 u, -1, 1) * tau`` (N m): ``u >= 0`` |
+    |            |         | +tau (the paper's; + = rolling direction that elongates the    |
+    |            |         | actuator), ``u = -1/2`` no torque, ``u = -1`` -tau (resist)     |
     | ``2i + 1`` | u_rec   | ``u < -1/3``: release the weak connection; ``-1/3 <= u < 1/3``: |
-    |            |         | hold the current one (make no new one); ``u >= 1/3``: the      |
-    |            |         | paper's highest-index rule (Sec. 3.3)                          |
+    |            |         | the paper's highest-index rule (Sec. 3.3); ``u >= 1/3``: hold   |
+    |            |         | the current connection (make no new one)                       |
 
     Out-of-range finite values are clipped (torque) or thresholded (reconnection); NaN or
     inf anywhere raises ConfigError. ``action_format="dict"`` gives the structured view
-    ``Dict(torque=Box(-1, 1, (n,)), reconnect=MultiDiscrete([3] * n))`` with reconnect
-    codes 0 = index rule, 1 = hold, 2 = release (catomenv.physics.state.RECONNECT_*).
-    The paper's fixed schedule is the all-ones action. Deactivated modules ignore actions.
+    ``Dict(torque=Box(-1, 1, (n,)), reconnect=MultiDiscrete([3] * n))``: ``torque`` is
+    ``tau_i / tau`` itself (1 = the paper's), reconnect codes 0 = index rule, 1 = hold,
+    2 = release (catomenv.physics.state.RECONNECT_*). Deactivated modules ignore actions.
+    No action in the space crashes the env or gives an unbounded reward (Rewards).
 
     ## Observation Space
 
@@ -56,7 +65,8 @@ COMMON_DOC = """
     features followed by NGLOB globals. The size is fixed per scene; a deactivated module's
     row is all zeros except ``deactivated = 1`` (padding). ``env.unwrapped.
     observation_structure`` maps every feature name to its indices in the flat
-    observation (:mod:`catomenv.envs.spec`).
+    observation (:mod:`catomenv.envs.spec`). The status flags (engaged, stuck, released,
+    deactivated, idle) are one-hot.
 
     MODTABLE
 
@@ -68,15 +78,21 @@ COMMON_DOC = """
     loading program (Sec. 4.1, Fig. 7): the upper wall moves by ``dH``, the structure
     relaxes to equilibrium and the force is measured. ``time_mode="dynamic"``: one env
     step is ``control_interval`` DEM steps with the wall moving at ``wall_velocity``
-    (DEM fidelities only; ``fidelity="analytic"`` refuses it).
+    (DEM fidelities and the push task only; ``fidelity="analytic"`` and ``task="lift"``
+    refuse it); the wall travels ``control_interval * dt * wall_velocity`` per step, so
+    covering the stroke takes many steps at the defaults (pump Nz = 10, elastic: about
+    31 000 steps of 1000 DEM steps) -- raise ``wall_velocity`` or ``control_interval``
+    for shorter episodes.
 
     ## Starting State
 
     Elongation 0 (or, with ``random_start``, a multiple of ``dH`` within the first cycle
     drawn from the env's ``np_random``; or ``reset(options={"elongation": x})``, x in m in
     [0, stroke); no other reset options); every module attached as the paper's index rule
-    has it there, zero forces in the first observation. The analytic fidelity has no other
-    randomness: same seed and actions, same numbers.
+    has it there, loaded as under the paper's schedule (analytic: the module forces of
+    Eqs. (16), (25) at +tau; DEM: the relaxed, preloaded structure); the first observation
+    has zero wall force, ``jammed`` and ``wedged``.
+    The analytic fidelity has no other randomness: same seed and actions, same numbers.
 
     ## Rewards
 
@@ -84,13 +100,23 @@ COMMON_DOC = """
     ``reward = reward_force + reward_energy`` where ``reward_force = F / unit`` for
     ``push`` (F = measured wall force after the increment, N; i.e. the lifting force per
     active module of Eq. (9) in units of tau/r) and ``P / unit`` if the payload moved, else
-    0, for ``lift``; ``reward_energy = -w_energy * W / (unit * dH)`` with ``W`` the energy
-    drawn by the torques in the step (J, sum |tau_i dphi_i|). Both are rewards per unit
-    of elongation, so with ``w_energy = 1`` the return is (W_out - W_in) / (unit dH),
-    i.e. the efficiency loss of Eq. (8); ``w_energy = 1`` would make doing nothing
-    optimal, hence the default 0. ``info`` carries ``reward_force``, ``reward_energy``,
-    ``force`` (N), ``force_per_module`` (N), ``torque_work`` (J, this step),
-    ``elongation`` (m) and ``moved``.
+    0, for ``lift`` (the work on the payload per increment: a lift return is
+    ``P * height lifted / (unit dH)``, it rises with the height lifted and a payload that
+    is not lifted earns nothing); ``reward_energy = -w_energy * W / (unit * dH)`` with
+    ``W`` the energy drawn by the torques in the step (J, sum |tau_i dphi_i|). Both are
+    rewards per unit of elongation, so with ``w_energy = 1`` the return is
+    (W_out - W_in) / (unit dH), i.e. the efficiency loss of Eq. (8); ``w_energy = 1``
+    would make doing nothing optimal, hence the default 0. **Bounded**: ``|reward_force|
+    <= ENV_REWARD_BOUND`` and ``0 >= reward_energy >= -w_energy * ENV_REWARD_BOUND``
+    (:data:`catomenv.defaults.ENV_REWARD_BOUND` = 100 tau/r per module, far above any
+    physical state: a held weak bond breaks at 27.5 tau/r, see ``weak_strength``).
+
+    ``info`` carries ``reward_force``, ``reward_energy``, ``force`` (N),
+    ``force_per_module`` (N), ``torque_work`` (J, this step), ``elongation`` (m),
+    ``moved``, ``jammed``, ``wedged`` (the observation's flags), the per-module arrays
+    MODINFO, ``episode_end`` once the episode ended (``full_extension``,
+    ``all_deactivated``, ``collapse``, ``time_limit`` or ``instability``) and, after a DEM
+    instability, ``instability`` (the diagnostic).
 
     ## Episode End
 
@@ -98,31 +124,52 @@ COMMON_DOC = """
     ``lift``: a payload ``P`` (N) rests on the upper wall; each step the wall advances by
     ``dH`` only if the actuator's force at the current configuration (after this step's
     reconnection choices) is at least ``P``; otherwise it stays (stall). Terminated at full
-    extension (Delta H reaches the stroke, or every module deactivated) or at collapse:
+    extension (Delta H reaches the stroke, or every module deactivated), at collapse:
     ``stall_limit`` consecutive stalled steps (lift) or steps without any engaged module
-    (push). Truncated when ``max_steps`` steps are reached.
+    (push), or when the DEM goes unstable (:class:`catomenv.errors.InstabilityError`
+    inside the step: reward 0, the cause in ``info["instability"]``; never raised out of
+    ``step()``). Truncated when ``max_steps`` steps are reached; ``gym.make`` wraps the
+    env in a ``TimeLimit`` of the same length (``spec.max_episode_steps``). ``step()``
+    after the episode ended (or before the first ``reset()``) raises
+    :class:`catomenv.errors.ResetNeeded`.
 
     ## Arguments
 
-    * ``fidelity``: "analytic" (rigid formulas, default), "elastic" (the DEM,
+    * ``fidelity``: "analytic" (rigid formulas of the Appendix, default,
+      :mod:`catomenv.fidelity.analytic_backend`), "rigid-frames" (the DEM with every frame
+      one rigid body, :mod:`catomenv.fidelity.rigid_frames`) or "elastic" (the full DEM,
       :mod:`catomenv.fidelity.elastic`: its module docstring lists what each observation
       and control means there; the structure starts relaxed under the fixed schedule, so
-      its first observation has the preloaded contact forces) or "rigid-frames" (the DEM
-      with every frame one rigid body, :mod:`catomenv.fidelity.rigid_frames`). Every
-      fidelity's step ends in the same reward, episode end and observation
-      (:mod:`catomenv.envs.step`).
+      its first observation has the preloaded contact forces). Every fidelity's step ends
+      in the same reward, episode end and observation (:mod:`catomenv.envs.step`).
     * ``task``: "push" (default) or "lift"; ``payload`` (N, default
-      ``0.5 * n_active * tau / r``).
+      ``ENV_PAYLOAD_FRACTION = 0.8`` times the lift capacity
+      ``env.unwrapped.lift_capacity``: the minimum over the stroke of the rigid model's
+      force under the paper's rule, :func:`catomenv.envs.reference.lift_capacity`, so the
+      fixed schedule lifts it over the whole stroke).
     * ``dH``: wall increment per step (m, default 2r/32, allowed (0, r]).
     * ``w_energy``: energy-cost weight (>= 0, default 0).
     * ``time_mode``, ``control_interval`` (DEM steps per env step, default 1000),
       ``wall_velocity`` (m/s, default 1e-4; at 1e-3 the Cundall-damped DEM modules of the
       primitive and the pump cannot keep up with the wall and lose contact).
-    * ``max_steps`` (default 2 * ceil(stroke / dH) + stall_limit), ``stall_limit`` K
-      (default 8), ``random_start`` (start at a random multiple of dH within the first
-      cycle, drawn from the env's ``np_random``; default False).
+    * ``max_steps`` (default ``ceil(f * n_stroke) + stall_limit``, n_stroke the steps that
+      cover the stroke -- ``stroke / dH``, dynamic ``stroke / (control_interval dt
+      wall_velocity)`` -- and f = 1 for push, 2 for lift), ``stall_limit`` K (default 8),
+      ``random_start`` (start at a random multiple of dH within the first cycle, drawn from
+      the env's ``np_random``; default False).
+    * DEM fidelities only: ``weak_strength`` (N, default 6.77e-6 = the paper's "several uN",
+      Sec. 2, :data:`catomenv.defaults.WEAK_BOND_STRENGTH`; strong bonds
+      ``STRONG_TO_WEAK = 3`` times it; checked on the relaxed state of every step, a bond
+      loaded beyond it breaks and its module is released; None: unbreakable, the paper's
+      simulation setting of Sec. 3.2 that the measurement configs keep), ``ks_ratio``,
+      ``damping``, ``dt_safety``, ``mass`` (kg), ``creep_s0``, ``creep_steps``,
+      ``creep_profile``, ``unbalanced_tol``, ``force_rtol``, ``speed`` (m/s),
+      ``max_relax_steps`` (the loading program, :mod:`catomenv.fidelity.elastic`; every
+      default: :data:`catomenv.defaults.ENV_DEM`); rigid-frames also ``cull``.
     * ``mu``, ``E``, ``r``, ``tau``, ``force_cap`` and the scene sizes: see the scene.
-    * ``render_mode``: None, "rgb_array" (uint8 (H, W, 3) frames) or "human".
+    * ``render_mode``: None, "rgb_array" (uint8 (H, W, 3) frames) or "human". The
+      analytic fidelity draws a schematic; the DEM fidelities draw the real module
+      positions (:mod:`catomenv.envs.render`).
     * ``action_format``: "box" (default, SB3-ready) or "dict".
 """
 COMMON_DOC = (
@@ -130,6 +177,7 @@ COMMON_DOC = (
     .replace("NGLOB", str(N_GLOBAL_FEATURES))
     .replace("MODTABLE", feature_table(MODULE_FEATURE_DOC, "feature (per module)"))
     .replace("GLOBTABLE", feature_table(GLOBAL_FEATURE_DOC, "global"))
+    .replace("MODINFO", ", ".join(f"``{k}`` ({v})" for k, v in MODULE_INFO.items()))
 )
 
 #: the batched env step of a fidelity, if it has one (module, class): many copies per call
@@ -145,7 +193,8 @@ def batched_step_class(fidelity: str):
 
 
 def dict_to_flat(action: dict, n: int) -> np.ndarray:
-    """Structured action {torque (n,), reconnect (n,) in {0,1,2}} -> flat (2n,) float32."""
+    """Structured action {torque (n,) tau_i / tau in [-1, 1], reconnect (n,) in {0,1,2}} ->
+    flat (2n,) float32 of the Box encoding (spec.ACTION_DOC: u_tau = (torque - 1) / 2)."""
     if not isinstance(action, dict) or set(action) != {"torque", "reconnect"}:
         raise ConfigError("a dict action needs exactly the keys 'torque' and 'reconnect'")
     tq = np.asarray(action["torque"], dtype=np.float64).reshape(-1)
@@ -157,7 +206,7 @@ def dict_to_flat(action: dict, n: int) -> np.ndarray:
     if not np.all(np.isin(rc, (0, 1, 2))):
         raise ConfigError("action['reconnect'] entries must be 0 (index), 1 (hold), 2 (release)")
     out = np.empty(2 * n, dtype=np.float32)
-    out[0::2] = tq
+    out[0::2] = u_of_torque(tq)
     out[1::2] = np.asarray(RECONNECT_TO_U)[rc.astype(np.int64)]
     return out
 
@@ -201,7 +250,15 @@ class InterfaceStep:
     Numba env step (:func:`catomenv.envs.step.finish_copies`) computes reward, termination
     and observation from its :class:`~catomenv.envs.step.Outcome` and
     :class:`~catomenv.envs.step.ModuleView`. Same attributes and methods as a batched step
-    with one copy (``obs``, ``res``, ``cnt``, ``H``, ``reset``, ``step``)."""
+    with one copy (``obs``, ``res``, ``cnt``, ``H``, ``reset``, ``step``).
+
+    A DEM :class:`~catomenv.errors.InstabilityError` inside the backend's step ends the
+    episode (``Outcome.failed``: terminated, reward 0, :attr:`failure` holds the error); the
+    backend is valid again after the next reset. The rigid model's force of the paper's rule
+    at the new elongation (:func:`catomenv.envs.reference.rule_force`) is the jam reference
+    of the DEM fidelities; the analytic fidelity is its own reference (no jam) and reports
+    its own wedging.
+    """
 
     def __init__(self, backend, opts: EnvOptions):
         from .step import env_params, new_counters, new_module_view, new_outcome, new_result
@@ -216,6 +273,9 @@ class InterfaceStep:
         self.H = self.out.H
         self._one = np.ones(1, dtype=np.bool_)
         self._ctl = (np.zeros((1, n)), np.zeros((1, n), dtype=np.int8))
+        self._rigid = backend.fidelity == "analytic"
+        #: the InstabilityError that ended the last episode, or None
+        self.failure: InstabilityError | None = None
 
     def _observe_state(self) -> None:
         ms = self.backend.module_state()
@@ -223,12 +283,32 @@ class InterfaceStep:
             dst[0] = ms[key]
         self.H[0] = self.backend.elongation
 
+    def _reference(self) -> None:
+        out, b = self.out, self.backend
+        if self._rigid:
+            out.ref[0], out.wedged[0] = np.nan, getattr(b, "wedged", False)
+            return
+        from .reference import rule_force
+
+        ref = float(rule_force(b.scene_name, b.scene_params, out.H[0])[0])
+        out.ref[0], out.wedged[0] = ref, not np.isfinite(ref)
+
     def reset(self, mask, elongations, seed: int | None = None) -> None:
         from .step import observe_copies
 
+        self.failure = None
         self.backend.reset(seed=seed, elongation=float(elongations[0]))
         self._observe_state()
         observe_copies(self._one, self.H, self.view, self.ep, self.cnt, self.obs)
+
+    def _advance(self) -> tuple[float, bool]:
+        """The backend's step under the current controls: (wall force N, moved)."""
+        b, o = self.backend, self.opts
+        if o.time_mode == "dynamic":
+            return b.dynamic_steps(o.control_interval, o.wall_velocity), True
+        if o.task == "lift":
+            return b.lift_step(o.dH, o.payload)
+        return b.quasi_static_step(o.dH), True
 
     def step(self, actions: np.ndarray) -> None:
         from .step import decode_batch, finish_copies
@@ -236,18 +316,33 @@ class InterfaceStep:
         b, o, out = self.backend, self.opts, self.out
         torque, mode = self._ctl
         decode_batch(actions, self.ep.tau, torque, mode)
-        b.set_controls(torque[0], mode[0])
-        w0, H0 = b.torque_work(), b.elongation
-        if o.time_mode == "dynamic":
-            F, moved = b.dynamic_steps(o.control_interval, o.wall_velocity), True
-        elif o.task == "lift":
-            F, moved = b.lift_step(o.dH, o.payload)
-        else:
-            F, moved = b.quasi_static_step(o.dH), True
+        try:
+            b.set_controls(torque[0], mode[0])
+            w0, H0 = b.torque_work(), b.elongation
+            F, moved = self._advance()
+        except InstabilityError as exc:
+            self.failure = exc
+            out.force[0], out.work[0], out.moved[0], out.dH[0] = 0.0, 0.0, False, 0.0
+            out.failed[0] = True
+            finish_copies(self._one, out, self.view, self.ep, self.cnt, self.res, self.obs)
+            return
+        out.failed[0] = False
         out.force[0], out.work[0], out.moved[0] = F, b.torque_work() - w0, moved
         out.dH[0] = max(b.elongation - H0, 0.0) if o.time_mode == "dynamic" else o.dH
         self._observe_state()
+        self._reference()
         finish_copies(self._one, out, self.view, self.ep, self.cnt, self.res, self.obs)
+
+    def module_info(self) -> dict[str, np.ndarray]:
+        """Per-module state of the last step (copy 0): :data:`.spec.MODULE_INFO`."""
+        v = self.view
+        f = v.contact_force[0]
+        status = np.where((v.status[0] == STATUS_ENGAGED) & ~(f > 0.0), STATUS_IDLE,
+                          v.status[0]).astype(np.int8)  # fmt: skip
+        return {"module_status": status, "module_contact_force": f.copy(),
+                "module_touching": v.contact_force[0] > 0.0,
+                "module_sliding": v.sliding[0] & (v.contact_force[0] > 0.0),
+                "module_partner": v.attachment[0].copy()}  # fmt: skip
 
 
 class CatomEnv(gym.Env):
@@ -279,7 +374,21 @@ class CatomEnv(gym.Env):
         self._one = np.ones(1, dtype=np.bool_)
         self._H0 = np.zeros(1)
         self._F = 0.0
+        self._jammed = False
         self._renderer = None
+        self._ended = "not reset"
+
+    @property
+    def max_steps(self) -> int:
+        """Steps before truncation (the env's own limit; ``spec.max_episode_steps`` of
+        ``gym.make``)."""
+        return self.opts.max_steps
+
+    @property
+    def lift_capacity(self) -> float | None:
+        """N: the largest payload the paper's rule lifts over the whole stroke in the rigid
+        model (:func:`catomenv.envs.reference.lift_capacity`); None for ``push``."""
+        return self.opts.capacity
 
     @property
     def observation_structure(self) -> dict[str, np.ndarray]:
@@ -294,7 +403,8 @@ class CatomEnv(gym.Env):
         self._H0[0] = start_elongation(self.opts, self.backend.stroke, self.np_random, options)
         s = self._step
         s.reset(self._one, self._H0, seed=seed)
-        self._F = 0.0
+        self._F, self._jammed = 0.0, False
+        self._ended = ""
         return s.obs[0].copy(), {"elongation": float(s.H[0])}
 
     def _flat_action(self, action) -> np.ndarray:
@@ -306,6 +416,11 @@ class CatomEnv(gym.Env):
         return a
 
     def step(self, action):
+        if self._ended:
+            raise ResetNeeded(
+                "step() called before reset()" if self._ended == "not reset" else
+                f"step() called after the episode ended ({self._ended}); call reset()"
+            )  # fmt: skip
         a = self._flat_action(action)
         if not np.isfinite(a).all():
             raise ConfigError("action contains NaN or inf; allowed: finite values in [-1, 1]")
@@ -315,6 +430,8 @@ class CatomEnv(gym.Env):
         res = s.res
         rf, re = float(res.rforce[0]), float(res.renergy[0])
         F = self._F = float(res.force[0])
+        self._jammed = bool(res.jammed[0])
+        term, trunc = bool(res.term[0]), bool(res.trunc[0])
         info = {
             "reward_force": rf,
             "reward_energy": re,
@@ -323,17 +440,25 @@ class CatomEnv(gym.Env):
             "torque_work": float(res.work[0]),
             "elongation": float(s.H[0]),
             "moved": bool(res.moved[0]),
+            "jammed": bool(res.jammed[0]),
+            "wedged": bool(res.wedged[0]),
+            **s.module_info(),
         }
+        failure = getattr(s, "failure", None)
+        if failure is not None:
+            info["instability"] = str(failure)
+        if term or trunc:
+            info["episode_end"] = self._ended = END_CAUSES[int(res.cause[0])]
         if self.render_mode == "human":
             self.render()
-        return s.obs[0].copy(), rf + re, bool(res.term[0]), bool(res.trunc[0]), info
+        return s.obs[0].copy(), rf + re, term, trunc, info
 
     def render(self):
         if self.render_mode is None:
             return None
         from .render import render_frame
 
-        frame = render_frame(self.backend, self._F)
+        frame = render_frame(self.backend, self._F, self._jammed)
         if self.render_mode == "human":
             from .render import show
 

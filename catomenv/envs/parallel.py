@@ -7,10 +7,13 @@ kwargs as the Gymnasium envs (``action_format`` must stay "box").
   reset to the end of the episode, then removed together (they never come back before the
   next reset). A deactivated module's agent stays and its action is a no-op.
 * Action of each agent: ``Box(-1, 1, (2,), float32)`` = (u_tau, u_rec) of its module,
-  decoded as in the Gymnasium env.
-* Local observation: ``Box(-1, 1, (14,), float32)`` = the agent's module features, the
-  globals (:mod:`catomenv.envs.spec`: 7 and 6), and its position in the module order
-  ``i / max(n - 1, 1)`` (so that a parameter-shared policy can tell modules apart).
+  decoded as in the Gymnasium env (``(0, 0)`` is the paper's rule; an agent missing from
+  the actions dict follows it).
+* Local observation: ``Box(-1, 1, (N_LOCAL,), float32)`` = the agent's module features,
+  the globals (:mod:`catomenv.envs.spec`: 10 and 8, N_LOCAL = 19), and its position in the
+  module order ``i / max(n - 1, 1)`` (so that a parameter-shared policy can tell modules
+  apart).
+* ``step()`` after the episode ended raises :class:`catomenv.errors.ResetNeeded`.
 * Reward: the env's reward, shared by every agent; ``infos[agent]`` carries the env's info.
 """
 
@@ -23,7 +26,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from ..errors import ConfigError
+from ..errors import ConfigError, ResetNeeded
 from .core import RESET_OPTIONS, CatomEnv
 from .spec import N_GLOBAL_FEATURES, N_MODULE_FEATURES
 
@@ -45,7 +48,7 @@ class CatomParallelEnv(ParallelEnv):
     """Multi-agent view of one actuator env (see module docstring)."""
 
     metadata = {
-        "name": "catomenv_parallel_v0",
+        "name": "catomenv_parallel_v1",
         "render_modes": ["rgb_array"],
         "is_parallelizable": True,
     }
@@ -102,7 +105,7 @@ class CatomParallelEnv(ParallelEnv):
 
     def step(self, actions: dict):
         if not self.agents:
-            raise ConfigError("step() called after the episode ended; call reset()")
+            raise ResetNeeded("step() called after the episode ended; call reset()")
         if not isinstance(actions, dict):
             raise ConfigError(f"actions must be a dict {{agent: (2,) array}}, got {type(actions)}")
         unknown = sorted(set(actions) - set(self.possible_agents))

@@ -1,4 +1,4 @@
-"""``catomenv/PumpActuator-v0``: the pump actuator with counter-rotating modules (M-III)."""
+"""``catomenv/PumpActuator-v1``: the pump actuator with counter-rotating modules (M-III)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ class PumpActuatorEnv(CatomEnv):
     Consecutive modules are attached to opposite walls and rotate in opposite directions
     (mechanism M-III); forces accumulate up the column (Eq. (25)) and the top module pushes
     the wall, ``F = f_III(h)`` of Eq. (26) with ``h`` of Eq. (7) and each module's own
-    torque in Eq. (25). With the all-ones action the wall force is exactly Eq. (6)
+    torque in Eq. (25). With the zero action (the paper's rule) the wall force is exactly Eq. (6)
     (``catomenv.analytic.pump_force``). A module cut off from the wall (it or a module
     above it stuck or released) contributes nothing and does no work. The column never
     deactivates: the episode's full extension is ``n_cycles`` cycles of 2r.
@@ -24,13 +24,35 @@ class PumpActuatorEnv(CatomEnv):
         + """
     ## Scene Arguments
 
-    * ``Nz`` (1-512, default 10), ``n_cycles`` (stroke in cycles of 2r, 1-10000, default 2).
-    * ``mu`` ([0, 0.3], default 0.04; below 0.316 no wedging, Appendix A.2.1), ``E`` (Pa,
-      ignored by the analytic fidelity), ``r`` (m), ``tau`` (N m), ``force_cap``.
+    * ``Nz`` (1-512, default 10), ``n_cycles`` (stroke in cycles of 2r, 1-10000 analytic,
+      1-512 DEM, default 2).
+    * ``mu`` ([0, 2], default 0.04, the configs' range; below mu-bar = 0.316 no wedging,
+      Appendix A.2.1; above it the rigid model can wedge -- no finite equilibrium of
+      Eq. (25) -- and the analytic fidelity then counts no force from the wedged module up
+      and sets ``wedged``; the DEM column jams there, 0.05-0.09 tau/r per module at mu =
+      0.7 and 1), ``E`` (Pa, ignored by the analytic fidelity), ``r`` (m), ``tau`` (N m),
+      ``force_cap`` (tau/r per module, analytic only).
+    * Lift capacity at the defaults (Nz = 10, mu = 0.04): 0.420 n tau/r (the default
+      payload 0.336 n tau/r); at mu = 0.2: 0.190.
+    * Elastic vs rigid: at mu >= 0.2 the elastic column jams in the second cycle under the
+      paper's rule (idle modules, ``jammed``; docs/rl.md).
 
     ## Version History
 
-    * v0: first version (analytic fidelity; elastic by name when present).
+    * v1 (current): the zero action is the paper's rule (u_tau >= 0 is +tau, u_rec in
+      [-1/3, 1/3) the index rule, >= 1/3 hold); the observation gained the per-module
+      ``idle``, ``touching`` and ``sliding`` columns and the ``jammed`` and ``wedged``
+      globals, ``wall_force`` and ``payload`` are ``tanh(x / unit)`` and ``time`` counts
+      towards the env's own limit; an engaged module is one that presses on what it
+      pushes; the analytic reset starts loaded as under the paper's rule; episode length
+      from the stroke in every time mode (``gym.make`` adds the matching TimeLimit); the
+      lift payload defaults to 0.8 of the lift capacity; rewards bounded (100 tau/r per
+      module); step() after the end refused; DEM fidelities: weak bonds of the paper's
+      strength (6.77 uN) break under load, a DEM instability ends the episode, a module
+      without a weak partner gets no torque; ``render()`` draws the DEM positions;
+      pump ``mu`` up to 2 (wedging above mu-bar observable).
+    * v0: first version (no longer registered: ``gym.make`` of a v0 id raises
+      Gymnasium's DeprecatedEnv naming v1).
     """
     )
     scene = "pump"

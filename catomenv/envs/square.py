@@ -1,4 +1,4 @@
-"""``catomenv/SquareActuator-v0``: the square linear actuator of Sec. 2.3.1 (mechanism M-I)."""
+"""``catomenv/SquareActuator-v1``: the square linear actuator of Sec. 2.3.1 (mechanism M-I)."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ class SquareActuatorEnv(CatomEnv):
     ``i = m n_x + j`` is module ``j`` of row ``m``); row ``m`` reattaches up to
     ``a_max = 1 + p m`` times (p = 2 single, 3 double window) and then deactivates at the
     alignment point, so modules deactivate row by row (Eqs. (4)-(5)). Each engaged module
-    pushes with ``f_I(h_i)`` of Eq. (16) scaled by its own torque; with the all-ones action
+    pushes with ``f_I(h_i)`` of Eq. (16) scaled by its own torque; with the zero action (the paper's rule)
     the wall force is exactly Eq. (1) (``catomenv.analytic.square_force``). See
     :mod:`catomenv.fidelity.m1_rolling` for the hold/release model.
 """
@@ -32,11 +32,25 @@ class SquareActuatorEnv(CatomEnv):
       default 65e-6), ``tau`` (N m, default 16e-12), ``force_cap`` (per-module force cap in
       tau/r, default 20).
     * Stroke = ``2 r a_max(R-1) + 2 (sqrt 3 - 1) r``; the default 8 x 2 scene has 48 active
-      modules and a stroke of 15.46 r (248 steps at dH = 2r/32).
+      modules and a stroke of 15.46 r (248 steps at dH = 2r/32); its lift capacity is
+      0.226 n tau/r (default payload 0.181 n tau/r).
 
     ## Version History
 
-    * v0: first version (analytic fidelity; elastic by name when present).
+    * v1 (current): the zero action is the paper's rule (u_tau >= 0 is +tau, u_rec in
+      [-1/3, 1/3) the index rule, >= 1/3 hold); the observation gained the per-module
+      ``idle``, ``touching`` and ``sliding`` columns and the ``jammed`` and ``wedged``
+      globals, ``wall_force`` and ``payload`` are ``tanh(x / unit)`` and ``time`` counts
+      towards the env's own limit; an engaged module is one that presses on what it
+      pushes; the analytic reset starts loaded as under the paper's rule; episode length
+      from the stroke in every time mode (``gym.make`` adds the matching TimeLimit); the
+      lift payload defaults to 0.8 of the lift capacity; rewards bounded (100 tau/r per
+      module); step() after the end refused; DEM fidelities: weak bonds of the paper's
+      strength (6.77 uN) break under load, a DEM instability ends the episode, a module
+      without a weak partner gets no torque; ``render()`` draws the DEM positions;
+      pump ``mu`` up to 2 (wedging above mu-bar observable).
+    * v0: first version (no longer registered: ``gym.make`` of a v0 id raises
+      Gymnasium's DeprecatedEnv naming v1).
     """
     )
     scene = "square"

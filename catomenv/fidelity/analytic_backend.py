@@ -83,7 +83,7 @@ def _dispatch(name: str):
 
 
 #: one loading increment of one copy: (p, sc, H_old, H_new, advance, lift, payload, att,
-#: status, alpha, fmod, torque, mode) -> (F N, W J, moved)
+#: status, alpha, fmod, torque, mode) -> (F N, W J, moved, wedged)
 increment = _dispatch("increment")
 #: the index-rule configuration of one copy: (p, sc, H, att, status, alpha, fmod)
 reset = _dispatch("reset")
@@ -128,7 +128,8 @@ def reset_copies_kernel(mask, H0s, p, scr, st):
 
 @njit(**KERNEL)
 def increment_copy0(p, scr, st, H_new, advance, lift, payload, torque, mode):
-    """:func:`increment` of copy 0 (the ActuatorBackend interface); (F N, W J, moved)."""
+    """:func:`increment` of copy 0 (the ActuatorBackend interface); (F N, W J, moved,
+    wedged)."""
     return increment(p, scratch_row(p, scr, 0), st.H[0], H_new, advance, lift, payload,
                      st.att[0], st.status[0], st.alpha[0], st.fmod[0], torque, mode)  # fmt: skip
 
@@ -213,7 +214,8 @@ class AnalyticBackend(ActuatorBackend):
     2 double; p = 2 or 3 in Eq. (4)); primitive: ``n_reattach`` (reattachments available
     before the last fixed module, default 1); pump: ``Nz`` (modules in the column,
     default 10), ``n_cycles`` (stroke in cycles of 2r, default 2). All: ``mu`` (friction
-    coefficient, square/primitive [0, 1] default 0.1, pump [0, 0.3] default 0.04), ``E``
+    coefficient, square/primitive [0, 1] default 0.1, pump [0, 2] default 0.04; above
+    mu-bar = 0.316 the pump can wedge: :attr:`wedged`, the force capped), ``E``
     (Pa, accepted for interface compatibility; rigid modules ignore it), ``r`` (m),
     ``tau`` (N m), ``force_cap`` (per-module force cap in tau/r, default 20).
 
@@ -227,8 +229,10 @@ class AnalyticBackend(ActuatorBackend):
     fidelity = "analytic"
 
     def __init__(self, scene: str, n_envs: int = 1, n_chunks: int | None = None, **kwargs):
-        self.scene = scene
+        self.scene = self.scene_name = scene
         self.scene_params = sp = scene_params(scene, kwargs)
+        #: copy 0 was wedged by friction at its last increment (the rigid model's inf)
+        self.wedged = False
         self.n_envs = check_int("n_envs", n_envs, 1, 1 << 22)
         self.r, self.tau, self.mu = sp["r"], sp["tau"], sp["mu"]
         sc = scene_scales(scene, sp)
@@ -306,11 +310,12 @@ class AnalyticBackend(ActuatorBackend):
                 0.0 if payload is None else payload, self._ctl_torque, self._ctl_mode)  # fmt: skip
         if self._increment_kernel is None:
             self._increment_kernel = bind(increment_copy0, *args)
-        F, W, moved = self._increment_kernel(*args)
+        F, W, moved, wedged = self._increment_kernel(*args)
         if moved and advance:
             st.H0[0], st.nmov[0], self._dH_grid = H0, k, dH
             st.H[0] = H_new
         st.cum_work[0] += W
+        self.wedged = bool(wedged)
         return float(F), bool(moved)
 
     def quasi_static_step(self, dH: float) -> float:
@@ -334,6 +339,8 @@ class AnalyticBackend(ActuatorBackend):
             "contact_force": st.fmod[0].copy(),
             "status": status,
             "working": status == STATUS_ENGAGED,
+            # the rigid model's pushing contacts slide (Eqs. (30)-(32); M-I: A on C)
+            "sliding": st.fmod[0] > 0.0,
         }
 
     def torque_work(self) -> float:

@@ -25,7 +25,12 @@ Per-module status codes (``module_state()["status"]``), shared by all fidelities
   * :data:`STATUS_STUCK`: attached but blocked at a reattachment point because it holds
     its old connection (contributes nothing until it reconnects);
   * :data:`STATUS_RELEASED`: no weak connection (contributes nothing);
-  * :data:`STATUS_DEACTIVATED`: reached the end of its path (Sec. 3.1.1, Fig. 4(e)); final.
+  * :data:`STATUS_DEACTIVATED`: reached the end of its path (Sec. 3.1.1, Fig. 4(e)); final;
+  * :data:`STATUS_IDLE`: weakly attached, not stuck, but not pressing on what it pushes
+    (DEM fidelities only: a jammed module, or one whose torque cannot load its contact).
+
+Per-module contact state (``module_state()``): ``contact_force`` (N, on what the module
+pushes; > 0 = touching) and ``sliding`` (bool: that contact is at the Coulomb limit).
 
 Scale attributes (``phase_scale``, ``attachment_scale``, ``force_scale``, ``stroke``,
 ``cycle``) let the environments normalise observations the same way for every fidelity.
@@ -47,6 +52,7 @@ STATUS_ENGAGED = np.int8(0)
 STATUS_STUCK = np.int8(1)
 STATUS_RELEASED = np.int8(2)
 STATUS_DEACTIVATED = np.int8(3)
+STATUS_IDLE = np.int8(4)
 
 
 class ActuatorBackend(ABC):
@@ -55,7 +61,9 @@ class ActuatorBackend(ABC):
     #: one of catomenv.fidelity.FIDELITIES
     fidelity: str = ""
     #: "square", "pump" or "primitive"
-    scene: str = ""
+    scene_name: str = ""
+    #: the validated scene keyword arguments (catomenv.defaults.backend_kwargs)
+    scene_params: dict = {}
     #: number of active modules (fixed for the life of the backend)
     n_active: int = 0
     #: module radius r (m) and maximal actuation torque tau (N m)
@@ -119,6 +127,13 @@ class ActuatorBackend(ABC):
 
         raise ConfigError(f"time_mode='dynamic' needs a DEM fidelity; this is {self.fidelity!r}")
 
+    def dynamic_step_length(self, n_steps: int, wall_velocity: float) -> float:
+        """Wall travel (m) of one :meth:`dynamic_steps` call: ``n_steps dt wall_velocity``
+        (DEM fidelities; sizes a dynamic episode to the stroke)."""
+        from ..errors import ConfigError
+
+        raise ConfigError(f"time_mode='dynamic' needs a DEM fidelity; this is {self.fidelity!r}")
+
     @property
     @abstractmethod
     def elongation(self) -> float:
@@ -132,7 +147,8 @@ class ActuatorBackend(ABC):
         attachment), ``attachment`` (int, number of reattachments made since the start,
         i.e. which fixed module of its line it is attached to), ``contact_force`` (N, the
         force it exerts on the pushed frame or module), ``status`` (int8, STATUS_*),
-        ``working`` (bool, status == STATUS_ENGAGED).
+        ``working`` (bool, status == STATUS_ENGAGED), ``sliding`` (bool, the pushing
+        contact slides: DEM at the Coulomb limit; the rigid model: touching).
         """
 
     @abstractmethod

@@ -88,7 +88,7 @@ import copy
 
 import numpy as np
 
-from ..defaults import APPROACH_KEYS, BACKEND_SCENE, DEM_KWARGS
+from ..defaults import APPROACH_KEYS, BACKEND_SCENE, DEM_KWARGS, DIAGNOSTICS, STRONG_TO_WEAK
 from ..errors import ConfigError
 from ..physics import FIXED, NO_BOND, WEAK
 from ..validation import check_int, check_real
@@ -98,6 +98,7 @@ from .base import (
     RECONNECT_RELEASE,
     STATUS_DEACTIVATED,
     STATUS_ENGAGED,
+    STATUS_IDLE,
     STATUS_RELEASED,
     STATUS_STUCK,
     ActuatorBackend,
@@ -105,6 +106,9 @@ from .base import (
 
 #: scene -> its keyword arguments, and the DEM-only ones (catomenv.defaults)
 SCENE_KWARGS = {k: tuple(v) for k, v in BACKEND_SCENE.items()}
+#: a pushing contact slides when |Fs| >= (1 - SLIDING_TOL) mu Fn (as the measurement's
+#: diagnostics, catomenv.defaults.DIAGNOSTICS)
+SLIDING_TOL = DIAGNOSTICS["sliding_tol"].default
 
 
 def twist_angles(q0: np.ndarray, q1: np.ndarray, axis: np.ndarray) -> np.ndarray:
@@ -139,7 +143,10 @@ class ElasticBackend(ActuatorBackend):
 
         self.scene_name = scene
         p = scene_params(scene, kwargs, dem=True)  # every default: catomenv.defaults
+        self.scene_params = p
         self.r, self.tau, self.mu, self.E = p["r"], p["tau"], p["mu"], p["E"]
+        #: N, strength of a weak bond (None: unbreakable); strong: STRONG_TO_WEAK x it
+        self.weak_strength = p["weak_strength"]
         self._build_kw = {k: p[k] for k in ("r", "tau", "E", "mu", "ks_ratio", "mass")}
         if scene == "square":
             self._builder = ("square", p["Nz"], p["Nx"], "single" if p["window"] == 1 else "double")
@@ -164,11 +171,13 @@ class ElasticBackend(ActuatorBackend):
 
         b = self._builder
         if b[0] == "square":
-            return build_square(b[1], b[2], b[3], **self._build_kw)
-        if b[0] == "primitive":
+            sc = build_square(b[1], b[2], b[3], **self._build_kw)
+        elif b[0] == "primitive":
             # the module makes one reattachment per fixed module above its start
-            return build_m1(0.0, column_above=b[1], **self._build_kw)
-        return build_pump(b[1], column_above=b[2] + 1, **self._build_kw)
+            sc = build_m1(0.0, column_above=b[1], **self._build_kw)
+        else:
+            sc = build_pump(b[1], column_above=b[2] + 1, **self._build_kw)
+        return sc
 
     def _make_driver(self, scene):
         """The quasi-static driver of ``scene`` (subclasses return another driver class)."""
@@ -216,6 +225,8 @@ class ElasticBackend(ActuatorBackend):
         n = self.n_active
         self._state_of = self.driver
         self._work = 0.0
+        #: bonds broken by strength since the reset
+        self.bonds_broken = 0
         self._torque = self.tau * np.ones(n)
         self._mode = np.full(n, RECONNECT_INDEX_RULE, dtype=np.int8)
         self._cache = None
@@ -261,7 +272,7 @@ class ElasticBackend(ActuatorBackend):
         d, sc = self.driver, self.scene
         st = self.module_state()["status"]
         m = np.where(d.released, RECONNECT_RELEASE, self._mode).astype(np.int8)
-        free = (m == RECONNECT_RELEASE) | ((st == STATUS_RELEASED) & (m == RECONNECT_HOLD))
+        free = (m == RECONNECT_RELEASE) | (st == STATUS_RELEASED)
         t = np.where(free, 0.0, self._torque)
         d.sim.set_torque(sc.active_ids, t[:, None] * sc.torque_axis)
         d.sim.bodies.reconnect[sc.active_ids] = m
@@ -278,7 +289,8 @@ class ElasticBackend(ActuatorBackend):
         tq = np.linalg.norm(b.torque[ids], axis=1)
         out = fn()
         dphi = twist_angles(q0, b.quat[ids], self.scene.torque_axis)
-        self._work += float(np.sum(np.where(st == STATUS_ENGAGED, tq * np.abs(dphi), 0.0)))
+        driven = (st == STATUS_ENGAGED) | (st == STATUS_IDLE)
+        self._work += float(np.sum(np.where(driven, tq * np.abs(dphi), 0.0)))
         self._cache = None
         return out
 
@@ -289,16 +301,48 @@ class ElasticBackend(ActuatorBackend):
         d.relax(a.unbalanced_tol, a.force_rtol)
         return float(d.average())
 
+    def _break_overloaded(self) -> int:
+        """Break the bonds of the relaxed state loaded beyond their strength
+        (:attr:`weak_strength`; strong: STRONG_TO_WEAK times it; see the module docstring);
+        the controls are applied again (a module left without a weak partner loses its
+        torque as any released one). Overloaded weak bonds break first; strong ones only
+        when no weak bond is overloaded (the load moves once the weaker link has failed).
+        Returns how many broke."""
+        if self.weak_strength is None:
+            return 0
+        w, sim = self.weak_strength, self.driver.sim
+        # the weaker link fails first: strong bonds only once no weak one is overloaded
+        broken = sim.break_overloaded_bonds(w, np.inf)
+        if not len(broken):
+            broken = sim.break_overloaded_bonds(np.inf, STRONG_TO_WEAK * w)
+        if len(broken):
+            self.bonds_broken += len(broken)
+            self._cache = None
+            self._apply_controls()
+        return len(broken)
+
+    def _measure_checked(self, measure) -> float:
+        """``measure()`` (relax and return the wall force, N), then while bonds break under
+        the relaxed load: relax and measure again (at most 2 n_active + 2 rounds)."""
+        F = measure()
+        for _ in range(2 * self.n_active + 2):
+            if not self._break_overloaded():
+                break
+            F = self._measure()
+        return F
+
     def quasi_static_step(self, dH: float) -> float:
         """Move the upper wall by dH (m), relax to equilibrium, return the wall force (N).
 
         One :meth:`QuasiStaticDriver.increment` (Sec. 4.1, Fig. 7); ``dH = 0``: relax and
-        measure without moving.
+        measure without moving. Bonds loaded beyond their strength in the relaxed state
+        break, and the structure is relaxed and measured again.
         """
         dH = check_real("dH", dH, -self.r, 10 * self.r, unit="m")
         if dH == 0.0:
-            return self._advance(self._measure)
-        return self._advance(lambda: float(self.driver.increment(dH).force))
+            return self._advance(lambda: self._measure_checked(self._measure))
+        return self._advance(
+            lambda: self._measure_checked(lambda: float(self.driver.increment(dH).force)))
 
     def lift_step(self, dH: float, payload: float) -> tuple[float, bool]:
         """Increment under a payload (N) on the upper wall: move only if the force carries it.
@@ -339,9 +383,14 @@ class ElasticBackend(ActuatorBackend):
                 done += s
                 total += d.wall_force()
                 k += 1
+            self._break_overloaded()
             return total / k
 
         return self._advance(run)
+
+    def dynamic_step_length(self, n_steps: int, wall_velocity: float) -> float:
+        """Wall travel (m) of one :meth:`dynamic_steps` call: n_steps * dt * wall_velocity."""
+        return float(n_steps) * float(self.driver.sim.dt) * float(wall_velocity)
 
     @property
     def elongation(self) -> float:
@@ -369,7 +418,12 @@ class ElasticBackend(ActuatorBackend):
         has = partner_idx > np.iinfo(np.int64).min
         att = np.where(has, partner_idx - self._index0, -1)
         fn = np.maximum(c["fn"], 0.0)
+        # friction mobilisation |Fs| / (mu Fn) of every contact (1: the Coulomb limit)
+        fs = np.sqrt(np.einsum("ij,ij->i", c["fs"], c["fs"]))
+        limit = self.mu * fn
+        slides = fs >= (1.0 - SLIDING_TOL) * limit
         force = np.zeros(n)
+        sliding = np.zeros(n, dtype=bool)
         stuck = np.zeros(n, dtype=bool)
         nb = c["kind"] == NO_BOND
         for k_, o_ in ((ka, c["j"]), (kb, c["i"])):
@@ -382,10 +436,13 @@ class ElasticBackend(ActuatorBackend):
             else:
                 pushed = fixed & ~cohere
             np.add.at(force, k[pushed], fn[s][pushed])
+            loaded = pushed & (fn[s] > 0.0)
+            sliding[k[loaded & slides[s]]] = True
             # the index rule would reconnect to it: a cohering fixed module, higher index
             blocked = fixed & cohere & (b.index[o] > partner_idx[k]) & (fn[s] > 0.0)
             stuck[k[blocked & has[k]]] = True
         status = np.full(n, STATUS_ENGAGED, dtype=np.int8)
+        status[force <= 0.0] = STATUS_IDLE
         status[stuck] = STATUS_STUCK
         status[~has] = STATUS_RELEASED
         status[d.released] = STATUS_DEACTIVATED
@@ -396,6 +453,7 @@ class ElasticBackend(ActuatorBackend):
             "contact_force": force,
             "status": status,
             "working": status == STATUS_ENGAGED,
+            "sliding": sliding & (force > 0.0),
         }
         self._cache = (key, out)
         return {k: v.copy() for k, v in out.items()}

@@ -282,7 +282,10 @@ def phase(p, alpha, status):
 @njit(**INLINE)
 def increment(p, sc, H_old, H_new, advance, lift, payload, att, status, alpha, fmod, torque,
               mode):  # fmt: skip
-    """One loading increment of one copy from H_old to H_new (m); returns (F N, W J, moved).
+    """One loading increment of one copy from H_old to H_new (m); returns (F N, W J, moved,
+    wedged). M-I never wedges in lifting: the denominator of Eq. (16) is positive over the
+    whole path for mu >= 0 (its one zero, the frictionless alignment point, is where the
+    module deactivates), so ``wedged`` is False (the mechanisms share this signature).
 
     Reconnection controls at H_old (:func:`reconnect_module`), then ``push``: move to
     H_new and measure there; ``lift`` (payload N): measure at H_old, move only if the
@@ -303,7 +306,7 @@ def increment(p, sc, H_old, H_new, advance, lift, payload, att, status, alpha, f
                 W += move_module(i, H_new, a, status, alpha, torque[i], mode[i], p, memo)
             F += force_module(i, H_new if advance else H_old, a, status, fmod, torque[i], p,
                               memo)  # fmt: skip
-        return F, W, True
+        return F, W, True, False
     f0 = 0.0
     for i in range(n):
         reconnect_module(i, H_old, a_rule, a, status, alpha, mode[i], p, memo)
@@ -314,11 +317,14 @@ def increment(p, sc, H_old, H_new, advance, lift, payload, att, status, alpha, f
         if moved and advance:
             W += move_module(i, H, a, status, alpha, torque[i], mode[i], p, memo)
         F += force_module(i, H, a, status, fmod, torque[i], p, memo)
-    return F, W, moved
+    return F, W, moved, False
 
 
 @njit(**INLINE)
 def reset(p, sc, H, att, status, alpha, fmod):
-    """Every module of one copy in the index-rule configuration at elongation H (m)."""
+    """Every module of one copy in the index-rule configuration at elongation H (m), its
+    force that of the paper's rule there (+tau, Eq. (16)): the loaded state the DEM
+    fidelities start from."""
     for i in range(att.shape[0]):
         init_module(i, H, att, status, alpha, fmod, p)
+        force_module(i, H, att, status, fmod, p.tau, p, sc.memo)

@@ -7,7 +7,9 @@ per-module torques ``tau_i`` in Eq. (25). A module is *effective* when it and ev
 above it are engaged; non-effective modules enter Eq. (25) with ``tau_i = 0`` (a stuck
 module blocks the modules below it, a released module cannot carry load, so the chain is
 cut there). Contacts between active modules and with the wall cannot pull: a negative
-normal force (from negative torques) is set to 0, the contact opens.
+normal force (from negative torques) is set to 0, the contact opens. Above mu-bar = 0.316
+the column can wedge (no finite equilibrium, Eq. (25)): it then locks and pushes nothing
+from the wedged module up (:func:`m3_forces`).
 
 * ``hold``: a module gets stuck at the moment its angle would wrap (reattachment);
 * ``release`` and re-engagement under the index rule: as for M-I
@@ -171,16 +173,23 @@ def m3_geometry_memo(h, p, sc):
 
 @njit(**INLINE)
 def m3_forces(s, c, sb, cb, taus, r, k, mu, direction, N):
-    """Normal forces N_i (N) of Eq. (25) with N_0 = 0; returns f_III = N_n, Eq. (26).
+    """Normal forces N_i (N) of Eq. (25) with N_0 = 0; returns (f_III = N_n of Eq. (26),
+    wedged).
 
     Sliding directions epsilon_i = direction * sign(v_i) of Eqs. (30)-(32) between A_i and
     A_{i+1} (v_i <= 0 counts as -1); between A_n and the wall epsilon_n = direction, as in
-    :func:`catomenv.analytic.pump_sliding_signs`. A negative N_i (possible only with
-    negative torques) is set to 0: the contact opens. mu < 0.316 (no wedging) is assumed.
+    :func:`catomenv.analytic.pump_sliding_signs`. A negative N_i of a module without
+    positive torque is set to 0: the contact opens. Wedging (as
+    :func:`catomenv.analytic.pump_normal_forces`): a non-positive denominator, or a module
+    with tau_i > 0 that would need N_i <= 0, has no finite equilibrium (the analytic
+    model's ``inf``, possible above mu-bar = 0.316, Appendix A.2.1). A wedged column locks:
+    the DEM delivers almost nothing there (0.05-0.09 tau/r per module at mu = 0.7 and 1,
+    docs/rl.md), so that module and every one above get N_i = 0 and ``wedged`` is True.
     """
     n = s.shape[0]
     prev = 0.0
     eps_prev = 1.0
+    wedged = False
     for i in range(n):
         sp = sb[i] * c[i] - cb[i] * s[i]
         cp = cb[i] * c[i] + sb[i] * s[i]
@@ -197,13 +206,22 @@ def m3_forces(s, c, sb, cb, taus, r, k, mu, direction, N):
             spp = sb[i - 1] * c[i] + cb[i - 1] * s[i]
             cpp = cb[i - 1] * c[i] - sb[i - 1] * s[i]
             num += prev * (k * spp + eps_prev * mu * (k * cpp + 1.0))
-        Ni = num / (k * sp + eps * mu * (k * cp + 1.0))
-        if Ni < 0.0:
-            Ni = 0.0  # contacts between active modules cannot pull: the contact opens
+        den = k * sp + eps * mu * (k * cp + 1.0)
+        Ni = 0.0
+        if den <= 0.0:
+            wedged = True
+        if not wedged:
+            Ni = num / den
+            if taus[i] > 0.0:
+                if Ni <= 0.0:
+                    wedged = True
+                    Ni = 0.0
+            elif Ni < 0.0:
+                Ni = 0.0  # contacts between active modules cannot pull: the contact opens
         N[i] = Ni
         prev = Ni
         eps_prev = eps
-    return prev
+    return prev, wedged
 
 
 @njit(**INLINE)
@@ -259,19 +277,19 @@ def m3_update(H, mode, status, alpha, att, torque, moving, p, sc):
 
 @njit(**INLINE)
 def m3_wall_force(status, torque, fmod, p, sc):
-    """f_III (N) with effective torques (0 below a cut of the chain), Eqs. (25)-(26);
-    the normal forces N_i (N) into fmod, |N_i| <= p.f_cap."""
+    """(f_III N, wedged) with effective torques (0 below a cut of the chain), Eqs.
+    (25)-(26); the normal forces N_i (N) into fmod, |N_i| <= p.f_cap."""
     m3_effective(status, sc.eff)
     n = status.shape[0]
     for i in range(n):
         sc.taus[i] = torque[i] if sc.eff[i] else 0.0
-    m3_forces(sc.s, sc.c, sc.sb, sc.cb, sc.taus, p.r, p.k, p.mu, 1.0, fmod)
+    _, wedged = m3_forces(sc.s, sc.c, sc.sb, sc.cb, sc.taus, p.r, p.k, p.mu, 1.0, fmod)
     for i in range(n):
         if fmod[i] > p.f_cap:
             fmod[i] = p.f_cap
         elif fmod[i] < -p.f_cap:
             fmod[i] = -p.f_cap
-    return fmod[n - 1]
+    return fmod[n - 1], wedged
 
 
 @njit(**INLINE)
@@ -284,7 +302,8 @@ def phase(p, alpha, status):
 @njit(**INLINE)
 def increment(p, sc, H_old, H_new, advance, lift, payload, att, status, alpha, fmod, torque,
               mode):  # fmt: skip
-    """One loading increment of one column from H_old to H_new (m); (F N, W J, moved).
+    """One loading increment of one column from H_old to H_new (m); (F N, W J, moved,
+    wedged: the column is wedged at the end of the increment, :func:`m3_forces`).
 
     Reconnection controls, then ``lift`` (payload N): measure at H_old and move only if
     the force carries the payload; the new geometry at the wall's position (wraps,
@@ -296,19 +315,23 @@ def increment(p, sc, H_old, H_new, advance, lift, payload, att, status, alpha, f
     moved = True
     if lift:
         m3_geometry_memo(m3_top_h(H_old, p.r), p, sc)
-        moved = m3_wall_force(status, torque, fmod, p, sc) >= payload
+        f0, _ = m3_wall_force(status, torque, fmod, p, sc)
+        moved = f0 >= payload
     moving = moved and advance
     W = m3_update(H_new if moving else H_old, mode, status, alpha, att, torque, moving, p, sc)
-    F = m3_wall_force(status, torque, fmod, p, sc)
-    return F, W, moved
+    F, wedged = m3_wall_force(status, torque, fmod, p, sc)
+    return F, W, moved, wedged
 
 
 @njit(**INLINE)
 def reset(p, sc, H, att, status, alpha, fmod):
-    """Every module of one column engaged at elongation H (m), angles of Eq. (7)."""
+    """Every module of one column engaged at elongation H (m), angles of Eq. (7), the
+    normal forces those of the paper's rule there (+tau, Eq. (25)): the loaded state the
+    DEM fidelities start from."""
     m3_geometry(m3_top_h(H, p.r), p.r, p.k, p.s_min, sc.s, sc.c, sc.sb, sc.cb)
     for i in range(status.shape[0]):
         status[i] = _ENG
-        fmod[i] = 0.0
         att[i] = 0
         alpha[i] = math.atan2(sc.s[i], sc.c[i])
+        sc.taus[i] = p.tau
+    m3_wall_force(status, sc.taus, fmod, p, sc)

@@ -110,7 +110,7 @@ def make_env(env_config):
     _limit_threads(env_config)
     env_id = env_config.get("env_id")
     if not env_id:
-        raise ConfigError("the RLlib env_config needs env_id, e.g. catomenv/PumpActuator-v0")
+        raise ConfigError("the RLlib env_config needs env_id, e.g. catomenv/PumpActuator-v1")
     kwargs = dict(env_config.get("env_kwargs") or {})
     if "num_envs" not in env_config:
         w = int(getattr(env_config, "worker_index", 0) or 0)

@@ -24,6 +24,7 @@ from .layout import (
     BD_MT,
     EN_DRIFT,
     EN_VPREV,
+    F_BROKEN,
     F_LIVE,
     ID_CLS,
     ID_I,
@@ -34,8 +35,11 @@ from .layout import (
     NEN,
     NIST,
     NPAIR,
+    PT_IKR,
+    PT_IKTW,
     PT_KR,
     PT_KTW,
+    PT_MU,
     QTY_NAMES,
     RUN_REBUILD,
     RUN_UNSTABLE,
@@ -53,7 +57,7 @@ from .layout import (
 )
 from .observe import group_reaction_z, unbalanced_ratio
 from .params import DEMParams, critical_dt, rotational_dt
-from .state import STRONG, WEAK, Bodies, MaterialTable
+from .state import NO_BOND, STRONG, WEAK, Bodies, MaterialTable
 from .step import bind, bound_run_steps, initial_bonds
 from .stress import body_stress
 
@@ -507,6 +511,37 @@ class Simulation:
         self._coerce_writable()
         dyn = self.bodies.dynamic
         return float(self._call(live_elastic_energy, self._C, self._P, dyn, bool(dynamic_only)))
+
+    def break_overloaded_bonds(self, weak: float, strong: float) -> np.ndarray:
+        """Break every bond loaded beyond its strength (N): WEAK bonds ``weak``, STRONG ones
+        ``strong``, in tension (-Fn > S) or shear (|Fs| > S + mu Fn), the criterion of the
+        contact law (:func:`catomenv.physics.contact.contact_row`), applied to the current
+        state. Broken as Yade's SetBreakingState: the contact stays frictional, its moments
+        are released (their energy booked as fracture loss) and ``cohesionBroken`` is
+        latched (no re-bond until the contact is erased). For quasi-static programs, whose
+        fast moves load the bonds with transients the device never sees: check the relaxed
+        state. Returns the (k, 2) body ids of the bonds broken."""
+        C, v = self._C, self._P.values
+        k = self._live()
+        kind = C.meta[k, M_KIND]
+        S = np.where(kind == WEAK, float(weak), np.where(kind == STRONG, float(strong), np.inf))
+        st = C.state[k]
+        fn = st[:, ST_FN]
+        fs = np.sqrt(np.sum(st[:, ST_FS : ST_FS + 3] ** 2, axis=1))
+        cls = C.ids[k, ID_CLS].astype(np.int64)
+        over = (kind != NO_BOND) & ((-fn > S) | (fs > S + fn * v[cls, PT_MU]))
+        rows, cls = k[over], cls[over]
+        if rows.size:
+            mb2 = np.sum(C.state[rows, BD_MB : BD_MB + 3] ** 2, axis=1)
+            lost = 0.5 * (mb2 * v[cls, PT_IKR] + C.state[rows, BD_MT] ** 2 * v[cls, PT_IKTW])
+            self._R.acc[A_FRAC] += float(np.sum(lost))
+            C.meta[rows, M_KIND] = NO_BOND
+            C.meta[rows, M_FLAGS] |= F_BROKEN
+            C.state[rows, BD_MB : BD_MB + 3] = 0.0
+            C.state[rows, BD_MT] = 0.0
+            self._R.status[S_NBREAK] += rows.size
+        ids = C.ids[rows].astype(np.int64)
+        return np.stack([ids[:, ID_I], ids[:, ID_J]], axis=1)
 
     def weak_partners(self, i: int) -> np.ndarray:
         """Sorted ids of the bodies weakly bonded to body i (:meth:`bond_partners`)."""

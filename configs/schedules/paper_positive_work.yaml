@@ -7,7 +7,7 @@
 name: paper-positive-work
 description: paper's rule, no torque near the M-I alignment point (phase >= 0.75)
 rules:
-  - when: {status: [engaged], phase: [0.75, 1.01]}
+  - when: {status: [engaged, idle], phase: [0.75, 1.01]}
     torque: 0.0
     reconnect: index
   - torque: 1.0

@@ -40,8 +40,9 @@ def test_kernel_fIII_matches_recursion_with_per_module_torques(Nz, mu):
     for h in np.linspace(-R, R, 41)[:-1]:
         taus = rng.uniform(0.2, 1.0, Nz) * TAU
         M3.m3_geometry(h, R, M3.K3, smin, s, c, sb, cb)
-        got = M3.m3_forces(s, c, sb, cb, taus, R, M3.K3, mu, 1.0, N)
+        got, wedged = M3.m3_forces(s, c, sb, cb, taus, R, M3.K3, mu, 1.0, N)
         ref = A.f_III(h, R, TAU, Nz, mu, 1, taus)
+        assert not wedged
         assert rel(got, ref) < 1e-12
         np.testing.assert_allclose(
             N, A.pump_normal_forces(h, R, TAU, Nz, mu, 1, taus)[:,], rtol=1e-12
@@ -184,7 +185,7 @@ def test_bad_scene_kwargs():
     with pytest.raises(ConfigError, match="bogus"):
         make_backend("pump", bogus=3)
     with pytest.raises(ConfigError, match="mu"):
-        make_backend("pump", mu=0.5)
+        make_backend("pump", mu=2.5)
     with pytest.raises(ConfigError, match="fidelity 'elastic' not available yet"):
         try:
             import catomenv.fidelity.elastic  # noqa: F401

@@ -5,6 +5,8 @@ import sys
 
 import gymnasium as gym
 import numpy as np
+
+from catomenv.envs import spec as spec_mod
 import pytest
 import yaml
 
@@ -24,12 +26,12 @@ sys.path.insert(0, os.path.join(ROOT, "agents"))
 
 
 def test_predict_interface_single_and_batched():
-    env = gym.make("catomenv/SquareActuator-v0", Nz=4, Nx=1)
+    env = gym.make("catomenv/SquareActuator-v1", Nz=4, Nx=1)
     obs, _ = env.reset(seed=0)
     for pol in (
         FixedSchedule(),
         RandomPolicy(0),
-        CallableSchedule(lambda m, g: (1.0, 1.0)),
+        CallableSchedule(lambda m, g: (0.0, 0.0)),
         load_schedule(os.path.join(ROOT, "configs/schedules/paper_positive_work.yaml")),
     ):
         a, state = pol.predict(obs, deterministic=True)
@@ -37,7 +39,7 @@ def test_predict_interface_single_and_batched():
         assert env.action_space.contains(a)
         ab, _ = pol.predict(np.stack([obs, obs]), deterministic=True)
         assert ab.shape == (2,) + env.action_space.shape
-    assert np.array_equal(FixedSchedule().predict(obs)[0], np.ones(16, np.float32))
+    assert np.array_equal(FixedSchedule().predict(obs)[0], np.zeros(16, np.float32))
     r1 = RandomPolicy(3).predict(obs)[0]
     assert np.array_equal(r1, RandomPolicy(3).predict(obs)[0])
     assert not np.array_equal(r1, RandomPolicy(4).predict(obs)[0])
@@ -55,13 +57,17 @@ def test_rule_schedule_by_phase_and_status():
         ]
     }
     pol = RuleSchedule(spec)
-    n = 3
-    obs = np.zeros(7 * n + 6, np.float32)
-    rows = obs[: 7 * n].reshape(n, 7)
-    rows[:, 3] = 1.0  # engaged
-    rows[:, 0] = [0.2, 0.7, 0.99]
+    n, M, G = 3, spec_mod.N_MODULE_FEATURES, spec_mod.N_GLOBAL_FEATURES
+    obs = np.zeros(M * n + G, np.float32)
+    rows = obs[: M * n].reshape(n, M)
+    rows[:, spec_mod.ENGAGED] = 1.0
+    rows[:, spec_mod.PHASE] = [0.2, 0.7, 0.99]
     a = pol.predict(obs)[0]
-    np.testing.assert_array_equal(a, [1, 1, 0, 0, 0, 0])
+    # torque is tau_i / tau: 1 -> u_tau 0 (the paper's), 0 -> u_tau -1/2; hold -> u_rec 1
+    np.testing.assert_array_equal(a, [0, 0, -0.5, 1, -0.5, 1])
+    # no rule matches: no torque, hold
+    none = RuleSchedule({"rules": [{"when": {"status": ["stuck"]}, "torque": 1.0}]})
+    np.testing.assert_array_equal(none.predict(obs)[0], [-0.5, 1] * n)
     with pytest.raises(ConfigError, match="reconnect"):
         RuleSchedule({"rules": [{"torque": 1.0, "reconnect": "jump"}]})
     with pytest.raises(ConfigError, match="unknown key"):
@@ -81,7 +87,7 @@ def test_positive_work_variant_trades_force_for_energy():
         "variant": os.path.join(ROOT, "configs/schedules/paper_positive_work.yaml"),
     }
     res = evaluate(
-        "catomenv/SquareActuator-v0", {"Nz": 4, "Nx": 1, "mu": 0.1, "w_energy": 0.8}, pols, [0]
+        "catomenv/SquareActuator-v1", {"Nz": 4, "Nx": 1, "mu": 0.1, "w_energy": 0.8}, pols, [0]
     )
     assert res["variant"]["force"][0] < res["fixed"]["force"][0]
     assert res["variant"]["eta"][0] > res["fixed"]["eta"][0]
@@ -96,7 +102,7 @@ def test_train_and_evaluate_plumbing(tmp_path):
         yaml.safe_dump(
             {
                 "algo": "ppo",
-                "env_id": "catomenv/PumpActuator-v0",
+                "env_id": "catomenv/PumpActuator-v1",
                 "env_kwargs": {"Nz": 3, "n_cycles": 1},
                 "n_envs": 1,
                 "total_timesteps": 256,
@@ -110,7 +116,7 @@ def test_train_and_evaluate_plumbing(tmp_path):
     _, path = train(cfg, progress=False)
     assert os.path.exists(path) and os.listdir(tmp_path / "run" / "tb")
     res = evaluate(
-        "catomenv/PumpActuator-v0",
+        "catomenv/PumpActuator-v1",
         {"Nz": 3, "n_cycles": 1},
         {"fixed": "fixed", "random": "random", "ppo": f"ppo:{path}"},
         [0, 1],

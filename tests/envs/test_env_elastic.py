@@ -14,6 +14,8 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import catomenv  # noqa: F401  (registers the ids)
 from catomenv import analytic as A
+from catomenv.baselines import RECONNECT_U
+from catomenv.envs.spec import N_MODULE_FEATURES, RELEASED, u_of_torque
 from catomenv.errors import ConfigError
 from catomenv.fidelity.base import (
     STATUS_DEACTIVATED,
@@ -22,19 +24,20 @@ from catomenv.fidelity.base import (
     STATUS_STUCK,
 )
 
-PRIM = "catomenv/PrimitiveMI-v0"
-PUMP = "catomenv/PumpActuator-v0"
-SQUARE = "catomenv/SquareActuator-v0"
+PRIM = "catomenv/PrimitiveMI-v1"
+PUMP = "catomenv/PumpActuator-v1"
+SQUARE = "catomenv/SquareActuator-v1"
 
 
 def _make(env_id, **kw):
     return gym.make(env_id, fidelity="elastic", **kw)
 
 
-def _action(n, u_tau, u_rec):
+def _action(n, torque, rec):
+    """Flat action: torque tau_i / tau and reconnection "index" | "hold" | "release"."""
     a = np.empty(2 * n, dtype=np.float32)
-    a[0::2] = u_tau
-    a[1::2] = u_rec
+    a[0::2] = u_of_torque(torque)
+    a[1::2] = RECONNECT_U[rec]
     return a
 
 
@@ -54,7 +57,7 @@ def test_fixed_schedule_reward_matches_analytic_on_mi_primitive():
     env, ref = _make(PRIM), gym.make(PRIM, fidelity="analytic")
     env.reset(seed=0)
     ref.reset(seed=0)
-    a = _action(1, 1.0, 1.0)
+    a = _action(1, 1.0, "index")
     for _ in range(6):
         _, r, *_ = env.step(a)
         _, ra, *_ = ref.step(a)
@@ -73,7 +76,7 @@ def test_torque_action_reaches_the_kernel():
     for u in (1.0, 0.5, 0.0):
         env.reset(seed=0)
         for _ in range(2):
-            _, _, _, _, info = env.step(_action(1, u, 1.0))
+            _, _, _, _, info = env.step(_action(1, u, "index"))
         kernel = be.driver.sim.bodies.torque[sc.active_ids]
         np.testing.assert_allclose(kernel, u * be.tau * sc.torque_axis, rtol=0, atol=1e-30)
         f[u] = info["force"]
@@ -89,10 +92,10 @@ def test_release_gives_zero_force_and_no_torque_work():
     env.reset(seed=0)
     be = env.unwrapped.backend
     n = be.n_active
-    _, r1, _, _, i1 = env.step(_action(n, 1.0, 1.0))
+    _, r1, _, _, i1 = env.step(_action(n, 1.0, "index"))
     assert r1 > 0.5 and np.all(be.module_state()["status"] == STATUS_ENGAGED)
     w0 = be.torque_work()
-    obs, r, _, _, info = env.step(_action(n, 1.0, -1.0))  # release, full torque
+    obs, r, _, _, info = env.step(_action(n, 1.0, "release"))  # release, full torque
     st = be.module_state()
     assert np.all(st["status"] == STATUS_RELEASED)
     assert np.all(st["contact_force"] == 0.0)
@@ -100,25 +103,26 @@ def test_release_gives_zero_force_and_no_torque_work():
     assert be.torque_work() == w0 and info["torque_work"] == 0.0
     # released modules get zero torque in the kernel (nothing to react it)
     assert np.all(be.driver.sim.bodies.torque[be.scene.active_ids] == 0.0)
-    assert np.all(obs.reshape(-1)[: 7 * n].reshape(n, 7)[:, 5] == 1.0)
+    M = N_MODULE_FEATURES
+    assert np.all(obs.reshape(-1)[: M * n].reshape(n, M)[:, RELEASED] == 1.0)
 
 
 def test_index_rule_and_hold_on_the_mi_primitive_follow_the_analytic_model():
     """Attachment (index of the weak partner) and status vs the analytic backend."""
     env, ref = _make(PRIM), gym.make(PRIM, fidelity="analytic")
-    for u_rec in (1.0, 0.0):  # index rule, hold
+    for u_rec in ("index", "hold"):
         env.reset(seed=0)
         ref.reset(seed=0)
         be, ba = env.unwrapped.backend, ref.unwrapped.backend
         seen = set()
         for _ in range(20):  # reattachment at dH = 2r - h0 = 0.97 r (step 16)
             _, _, _, _, info = env.step(_action(1, 1.0, u_rec))
-            ref.step(_action(1, 1.0, u_rec))
+            _, _, _, _, ia = ref.step(_action(1, 1.0, u_rec))
             st, sa = be.module_state(), ba.module_state()
             assert st["attachment"][0] == sa["attachment"][0]
-            assert st["status"][0] == sa["status"][0]
-            seen.add(int(st["status"][0]))
-        if u_rec == 1.0:
+            assert info["module_status"][0] == ia["module_status"][0]
+            seen.add(int(info["module_status"][0]))
+        if u_rec == "index":
             assert st["attachment"][0] == 1 and seen == {STATUS_ENGAGED}
             assert info["force"] > 0.8 * be.tau / be.r
         else:  # blocked by B_1, no force on C
@@ -130,7 +134,7 @@ def test_pump_module_forces_match_analytic():
     env, ref = _make(PUMP, Nz=3), gym.make(PUMP, fidelity="analytic", Nz=3)
     env.reset(seed=0)
     ref.reset(seed=0)
-    a = _action(3, 1.0, 1.0)
+    a = _action(3, 1.0, "index")
     for _ in range(3):
         env.step(a)
         ref.step(a)
@@ -168,7 +172,7 @@ def test_dynamic_time_mode():
     dt = be.driver.sim.dt
     forces, elong = [], []
     for k in range(1, 6):
-        obs, r, term, trunc, info = env.step(_action(1, 1.0, 1.0))
+        obs, r, term, trunc, info = env.step(_action(1, 1.0, "index"))
         assert np.all(np.isfinite(obs)) and env.observation_space.contains(obs)
         assert np.isfinite(r) and not term
         # the wall moved at v for control_interval DEM steps
@@ -189,13 +193,13 @@ def test_lift_moves_only_when_the_force_carries_the_payload():
     unit = 16e-12 / 65e-6
     env = _make(PRIM, task="lift", payload=0.5 * unit, stall_limit=2)
     env.reset(seed=0)
-    _, r, _, _, info = env.step(_action(1, 1.0, 1.0))
+    _, r, _, _, info = env.step(_action(1, 1.0, "index"))
     assert info["moved"] and r == pytest.approx(0.5)
     assert info["elongation"] == pytest.approx(2 * 65e-6 / 32)
     heavy = _make(PRIM, task="lift", payload=2.0 * unit, stall_limit=2)  # > f_I ~ 0.91
     heavy.reset(seed=0)
     for _ in range(2):
-        _, r, term, _, info = heavy.step(_action(1, 1.0, 1.0))
+        _, r, term, _, info = heavy.step(_action(1, 1.0, "index"))
         assert not info["moved"] and r == 0.0 and info["elongation"] == 0.0
         assert 0.8 * unit < info["force"] < 1.0 * unit
     assert term  # stall_limit stalled steps
@@ -209,7 +213,7 @@ def test_fixed_schedule_episode_ends_with_deactivation_where_the_analytic_one_do
         env.reset(seed=0)
         steps, term, trunc = 0, False, False
         while not (term or trunc) and steps < 200:
-            _, _, term, trunc, info = env.step(_action(1, 1.0, 1.0))
+            _, _, term, trunc, info = env.step(_action(1, 1.0, "index"))
             steps += 1
         assert term and not trunc
         assert env.unwrapped.backend.module_state()["status"][0] == STATUS_DEACTIVATED
@@ -225,13 +229,13 @@ def test_pump_hold_gets_stuck_at_the_wrap_like_the_analytic_model():
     env, ref = _make(PUMP, Nz=2), gym.make(PUMP, fidelity="analytic", Nz=2)
     env.reset(seed=0)
     ref.reset(seed=0)
-    a = _action(2, 1.0, 0.0)
+    a = _action(2, 1.0, "hold")
     seen = set()
     for _ in range(18):
         _, r, _, _, info = env.step(a)
-        _, ra, *_ = ref.step(a)
-        st = env.unwrapped.backend.module_state()["status"]
-        np.testing.assert_array_equal(st, ref.unwrapped.backend.module_state()["status"])
+        _, ra, _, _, ia = ref.step(a)
+        st = info["module_status"]
+        np.testing.assert_array_equal(st, ia["module_status"])
         seen.update(st.tolist())
         # DEM vs rigid: within 8 % (largest near the end of a cycle, 5-7 % at h ~ r)
         assert r == pytest.approx(ra, rel=0.08, abs=1e-9)

@@ -13,13 +13,14 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import catomenv
 from catomenv import analytic as A
 from catomenv.baselines import FixedSchedule, RandomPolicy
+from catomenv.envs.spec import RECONNECT_TO_U, u_of_torque
 from catomenv.errors import ConfigError
 from catomenv.fidelity.base import STATUS_ENGAGED, STATUS_RELEASED
 
 SMALL = {
-    "catomenv/SquareActuator-v0": {"Nz": 4, "Nx": 1},
-    "catomenv/PumpActuator-v0": {"Nz": 4},
-    "catomenv/PrimitiveMI-v0": {},
+    "catomenv/SquareActuator-v1": {"Nz": 4, "Nx": 1},
+    "catomenv/PumpActuator-v1": {"Nz": 4},
+    "catomenv/PrimitiveMI-v1": {},
 }
 IDS = sorted(SMALL)
 
@@ -113,16 +114,16 @@ def test_fixed_schedule_return_is_the_paper_force_and_random_gets_a_tenth(env_id
         assert ret == pytest.approx(rf + re, rel=1e-12)
         fixed.append(ret)
     rand = np.mean([_episode(env, RandomPolicy(s), s)[0] for s in range(3)])
-    # a random policy holds or releases 2/3 of the time and averages zero torque: measured
-    # -11 % to +8 % of the fixed schedule's return
-    assert rand < 0.1 * np.mean(fixed)
+    # a uniform random policy holds or releases 2/3 of the time and its torque averages
+    # tau / 4 (spec.ACTION_DOC): measured 13-25 % of the fixed schedule's return
+    assert rand < 0.35 * np.mean(fixed)
 
 
 def test_fixed_schedule_reward_is_paper_force_per_module():
-    env = gym.make("catomenv/SquareActuator-v0", Nz=6, Nx=2, mu=0.2)
+    env = gym.make("catomenv/SquareActuator-v1", Nz=6, Nx=2, mu=0.2)
     b = env.unwrapped.backend
     env.reset(seed=0)
-    a = np.ones(env.action_space.shape, np.float32)
+    a = np.zeros(env.action_space.shape, np.float32)  # the paper's rule
     k = 0
     while True:
         _, r, term, trunc, info = env.step(a)
@@ -134,11 +135,11 @@ def test_fixed_schedule_reward_is_paper_force_per_module():
         if term or trunc:
             break
     assert term and not trunc and k == int(np.ceil(b.stroke / (2 * b.r / 32)))
-    env = gym.make("catomenv/PumpActuator-v0", Nz=5, mu=0.04, n_cycles=1)
+    env = gym.make("catomenv/PumpActuator-v1", Nz=5, mu=0.04, n_cycles=1)
     b = env.unwrapped.backend
     env.reset(seed=0)
     for _ in range(32):
-        _, r, term, _, info = env.step(np.ones(10, np.float32))
+        _, r, term, _, info = env.step(np.zeros(10, np.float32))
         ref = A.pump_force(info["elongation"], b.r, b.tau, 5, 0.04)
         assert info["force"] == pytest.approx(ref, rel=1e-12)
     assert term
@@ -175,33 +176,34 @@ def test_generic_interface_path_equals_fused_kernel(env_id, task):
 
 
 def test_lift_task_stalls_and_terminates():
-    env = gym.make("catomenv/PumpActuator-v0", Nz=3, task="lift", payload=1.0, stall_limit=4)
+    env = gym.make("catomenv/PumpActuator-v1", Nz=3, task="lift", payload=1.0, stall_limit=4)
     obs, _ = env.reset(seed=0)
     for _ in range(4):
-        obs, r, term, trunc, info = env.step(np.ones(6, np.float32))
+        obs, r, term, trunc, info = env.step(np.zeros(6, np.float32))
         assert not info["moved"] and info["elongation"] == 0.0 and r == 0.0
     assert term and not trunc
 
 
 def test_dict_action_view_and_clipping():
-    mk = lambda **k: gym.make("catomenv/SquareActuator-v0", Nz=4, Nx=1, **k)
+    mk = lambda **k: gym.make("catomenv/SquareActuator-v1", Nz=4, Nx=1, **k)
     e_box, e_dict, e_big = mk(), mk(action_format="dict"), mk()
     assert isinstance(e_dict.action_space, gym.spaces.Dict)
     for e in (e_box, e_dict, e_big):
         e.reset(seed=0)
     rng = np.random.default_rng(0)
     for _ in range(30):
-        tq = rng.uniform(-1, 1, 8).astype(np.float32)
+        tq = rng.uniform(-1, 1, 8).astype(np.float32)  # tau_i / tau of the dict view
         rc = rng.integers(0, 3, 8)
+        out = rng.random(8) < 0.5  # some torques at +-1: the box u beyond [-1, 1] clips
+        tq = np.where(out, np.sign(tq), tq).astype(np.float32)
         flat = np.empty(16, np.float32)
-        flat[0::2] = tq
-        flat[1::2] = np.array([1.0, 0.0, -1.0])[rc]
+        flat[0::2] = u_of_torque(tq)
+        flat[1::2] = np.array(RECONNECT_TO_U)[rc]
         big = flat.copy()
-        out = rng.random(8) < 0.5  # some torques beyond +-1 -> clipped to +-1
-        big[0::2] = np.where(out, np.sign(tq) * rng.uniform(1.0, 5.0, 8), tq)
-        flat[0::2] = np.where(out, np.sign(tq), tq)
+        big[0::2] = np.where(out & (tq > 0), rng.uniform(0.0, 5.0, 8),
+                             np.where(out, -rng.uniform(1.0, 5.0, 8), flat[0::2]))  # fmt: skip
         s1 = e_box.step(flat)
-        s2 = e_dict.step({"torque": flat[0::2], "reconnect": rc})
+        s2 = e_dict.step({"torque": tq, "reconnect": rc})
         s3 = e_big.step(big)
         assert np.array_equal(s1[0], s2[0]) and s1[1] == s2[1]
         assert np.array_equal(s1[0], s3[0]) and s1[1] == s3[1]
@@ -231,12 +233,12 @@ def test_render_rgb_array_draws_elongation_force_and_states(env_id):
     e0, g0, c0 = drawn(f0)
     assert (e0, g0) == (0, 0) and c0[STATUS_ENGAGED] > 0 and c0[STATUS_RELEASED] == 0
     for _ in range(6):
-        _, _, _, _, info = env.step(np.ones(2 * n, np.float32))
+        _, _, _, _, info = env.step(np.zeros(2 * n, np.float32))
     e1, g1, c1 = drawn(env.render())
-    # the bars are the elongation / stroke and the force per module / force_scale
+    # the bars are the elongation / stroke and the wall_force observation tanh(F / unit)
     assert e1 == int(info["elongation"] / b.stroke * R.WIDTH) > 0
-    assert g1 == int(info["force"] / (n * b.force_scale) * (R.WIDTH // 2)) > 0
-    release = np.tile(np.float32([1.0, -1.0]), n)
+    assert g1 == int(np.tanh(info["force"] / (n * b.tau / b.r)) * (R.WIDTH // 2)) > 0
+    release = np.tile(np.float32([0.0, -1.0]), n)
     _, _, _, _, info = env.step(release)
     e2, g2, c2 = drawn(env.render())
     # every module now drawn in the released colour (the same discs, moved to phase 0 on M-I)
@@ -247,18 +249,18 @@ def test_render_rgb_array_draws_elongation_force_and_states(env_id):
 
 def test_config_errors():
     with pytest.raises(ConfigError, match="unknown key.*bogus"):
-        gym.make("catomenv/SquareActuator-v0", bogus=1)
+        gym.make("catomenv/SquareActuator-v1", bogus=1)
     with pytest.raises(ConfigError, match=r"Nx = 0 is out of range; allowed \[1, 64\]"):
-        gym.make("catomenv/SquareActuator-v0", Nx=0)
+        gym.make("catomenv/SquareActuator-v1", Nx=0)
     with pytest.raises(ConfigError, match="dH"):
-        gym.make("catomenv/PumpActuator-v0", dH=-1e-6)
+        gym.make("catomenv/PumpActuator-v1", dH=-1e-6)
     with pytest.raises(ConfigError, match="task"):
-        gym.make("catomenv/PumpActuator-v0", task="fly")
+        gym.make("catomenv/PumpActuator-v1", task="fly")
     with pytest.raises(ConfigError, match="w_energy"):
-        gym.make("catomenv/PumpActuator-v0", w_energy=-1)
+        gym.make("catomenv/PumpActuator-v1", w_energy=-1)
     with pytest.raises(ConfigError, match="time_mode='dynamic' needs a DEM fidelity"):
-        gym.make("catomenv/PumpActuator-v0", time_mode="dynamic")
-    env = gym.make("catomenv/PumpActuator-v0", Nz=3)
+        gym.make("catomenv/PumpActuator-v1", time_mode="dynamic")
+    env = gym.make("catomenv/PumpActuator-v1", Nz=3)
     env.reset(seed=0)
     for bad in (np.nan, np.inf):
         a = np.ones(6, np.float32)

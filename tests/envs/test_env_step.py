@@ -15,7 +15,7 @@ from catomenv.envs import spec
 from catomenv.envs.core import COMMON_DOC
 from catomenv.errors import ConfigError
 
-PUMP, SQUARE = "catomenv/PumpActuator-v0", "catomenv/SquareActuator-v0"
+PUMP, SQUARE = "catomenv/PumpActuator-v1", "catomenv/SquareActuator-v1"
 
 
 @pytest.mark.parametrize("env_id,kw", [(SQUARE, {"Nz": 4, "Nx": 1}), (PUMP, {"Nz": 3})])
@@ -56,8 +56,13 @@ def test_env_options_are_a_frozen_validated_dataclass_with_the_table_defaults():
     env = gym.make(PUMP, Nz=3)
     r = env.unwrapped.opts
     b = env.unwrapped.backend
-    assert r.dH == b.cycle / 32 and r.payload == 0.5 * 3 * b.tau / b.r
-    assert r.max_steps == 2 * 64 + 8 and r.steps_per_cycle == 32
+    assert r.dH == b.cycle / 32 and r.payload == 0.0 and r.capacity is None
+    # push: the stroke's 64 steps and stall_limit; lift: twice the steps
+    assert r.max_steps == 64 + 8 and r.n_stroke == 64 and r.steps_per_cycle == 32
+    assert env.spec.max_episode_steps == r.max_steps
+    lift = gym.make(PUMP, Nz=3, task="lift").unwrapped
+    assert lift.opts.max_steps == 2 * 64 + 8
+    assert lift.opts.payload == 0.8 * lift.lift_capacity > 0
     with pytest.raises(ConfigError, match="unknown key.*'fast'"):
         gym.make(PUMP, Nz=3, fast=False)  # private now (_via_interface, tests only)
 

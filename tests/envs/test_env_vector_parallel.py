@@ -6,12 +6,13 @@ import pytest
 from pettingzoo.test import parallel_api_test
 
 import catomenv
+from catomenv.envs.spec import N_GLOBAL_FEATURES, N_MODULE_FEATURES
 from catomenv.errors import ConfigError
 
 SMALL = {
-    "catomenv/SquareActuator-v0": {"Nz": 4, "Nx": 1},
-    "catomenv/PumpActuator-v0": {"Nz": 4},
-    "catomenv/PrimitiveMI-v0": {},
+    "catomenv/SquareActuator-v1": {"Nz": 4, "Nx": 1},
+    "catomenv/PumpActuator-v1": {"Nz": 4},
+    "catomenv/PrimitiveMI-v1": {},
 }
 
 
@@ -62,18 +63,19 @@ def test_parallel_api(scene, kw):
 
 def test_parallel_matches_single_env_and_shares_reward():
     penv = catomenv.parallel_env("pump", Nz=3)
-    env = gym.make("catomenv/PumpActuator-v0", Nz=3)
+    env = gym.make("catomenv/PumpActuator-v1", Nz=3)
     obs, _ = penv.reset(seed=0)
     o1, _ = env.reset(seed=0)
     assert penv.agents == ["catom_0", "catom_1", "catom_2"]
     steps = 0
+    M, G = N_MODULE_FEATURES, N_GLOBAL_FEATURES
     while penv.agents:
-        acts = {a: np.array([1.0, 1.0], np.float32) for a in penv.agents}
+        acts = {a: np.array([0.0, 0.0], np.float32) for a in penv.agents}  # the paper's rule
         obs, rew, term, trunc, _ = penv.step(acts)
-        o1, r1, t1, tr1, _ = env.step(np.ones(6, np.float32))
+        o1, r1, t1, tr1, _ = env.step(np.zeros(6, np.float32))
         assert set(rew.values()) == {r1}
-        np.testing.assert_array_equal(obs["catom_2"][:7], o1[14:21])
-        np.testing.assert_array_equal(obs["catom_2"][7:13], o1[21:])
+        np.testing.assert_array_equal(obs["catom_2"][:M], o1[2 * M : 3 * M])
+        np.testing.assert_array_equal(obs["catom_2"][M : M + G], o1[3 * M :])
         steps += 1
     assert t1 and steps == 64 and penv.agents == []
 

@@ -64,7 +64,7 @@ def test_index_rule_at_full_torque_is_eq1_with_the_memo():
     b = bt.backend
     dH = b.cycle / 32
     bt.reset(np.ones(4, bool), np.zeros(4))
-    act = np.ones((4, 2 * b.n_active), np.float32)
+    act = np.zeros((4, 2 * b.n_active), np.float32)  # the paper's rule
     for k in range(1, 40):
         bt.step(act)
         ref = an.square_force(k * dH, b.r, b.tau, 8, 2, 0.2, 1, 1)

@@ -16,6 +16,7 @@ from ray.rllib.env.env_context import EnvContext  # noqa: E402
 
 import catomenv  # noqa: E402
 from catomenv.config import configs_dir  # noqa: E402
+from catomenv.envs.spec import N_GLOBAL_FEATURES, N_MODULE_FEATURES  # noqa: E402
 from catomenv.errors import ConfigError  # noqa: E402
 from catomenv.integrations import rllib as cr  # noqa: E402
 
@@ -23,7 +24,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "agents")
 from train import load_config as load_train_config  # noqa: E402
 from train import train as train_py  # noqa: E402
 
-PUMP = "catomenv/PumpActuator-v0"
+PUMP = "catomenv/PumpActuator-v1"
 KW = {"Nz": 4, "mu": 0.04, "random_start": True}
 
 
@@ -47,7 +48,7 @@ def test_vector_creator_returns_the_native_env_seeded_without_overlap():
 
 
 def test_vector_creator_falls_back_to_sync_for_dem_fidelities():
-    venv = cr.make_env({"env_id": "catomenv/PrimitiveMI-v0", "num_envs": 2, "seed": 0,
+    venv = cr.make_env({"env_id": "catomenv/PrimitiveMI-v1", "num_envs": 2, "seed": 0,
                         "env_kwargs": {"fidelity": "rigid-frames"}})  # fmt: skip
     assert isinstance(venv.unwrapped, gym.vector.SyncVectorEnv) and venv.num_envs == 2
     venv.close()
@@ -89,7 +90,7 @@ def test_multi_agent_env_fixed_order_per_agent_spaces_and_seed_shift():
     par = catomenv.parallel_env("pump", **KW)
     assert env.possible_agents == par.possible_agents == [f"catom_{i}" for i in range(4)]
     assert set(env.observation_spaces) == set(env.action_spaces) == set(env.possible_agents)
-    assert env.observation_spaces["catom_3"].shape == (14,)
+    assert env.observation_spaces["catom_3"].shape == (N_MODULE_FEATURES + N_GLOBAL_FEATURES + 1,)
     assert env.action_spaces["catom_0"].shape == (2,)
     check_multiagent_environments(env)
     obs, _ = env.reset(seed=5)
@@ -97,7 +98,7 @@ def test_multi_agent_env_fixed_order_per_agent_spaces_and_seed_shift():
     assert list(obs) == env.possible_agents
     for a in env.possible_agents:
         np.testing.assert_array_equal(obs[a], ref[a])
-    act = {a: np.ones(2, np.float32) for a in env.possible_agents}
+    act = {a: np.zeros(2, np.float32) for a in env.possible_agents}
     _, rew, term, trunc, _ = env.step(act)
     assert len(set(rew.values())) == 1 and "__all__" in term and "__all__" in trunc
 

@@ -163,7 +163,7 @@ COMMON_BAD = [
 ]
 SCENE_BAD = {
     "square": [("Nz", 1), ("Nx", 0), ("window", 3), ("mu", 1.5)],
-    "pump": [("Nz", 0), ("n_cycles", 0), ("mu", 0.35)],  # mu <= 0.3 < mu-bar (A.2)
+    "pump": [("Nz", 0), ("n_cycles", 0), ("mu", 2.5)],  # the configs' range, [0, 2]
     "primitive": [("n_reattach", -1), ("mu", 1.5)],
 }
 
@@ -189,7 +189,7 @@ def test_unknown_env_kwarg_is_refused_by_name(scene):
 
 def test_gym_make_propagates_the_config_error():
     with pytest.raises(ConfigError, match="mu"):
-        gym.make("catomenv/PumpActuator-v0", Nz=3, mu=0.5)
+        gym.make("catomenv/PumpActuator-v1", Nz=3, mu=2.5)
 
 
 # ------------------------------------------------------------------------------ actions
@@ -217,11 +217,11 @@ def test_out_of_range_actions_are_clipped_as_documented(scene):
     rng = np.random.default_rng(1)
     for _ in range(12):
         a = rng.uniform(-4.0, 4.0, big.action_space.shape).astype(np.float32)
-        # documented decoding: torque clip(u, -1, 1); reconnect thresholds at -1/3, 1/3
+        # documented decoding: torque clip(1 + 2u, -1, 1); reconnect thresholds at +-1/3
         ob, rb, tb, ub, ib = big.step(a)
         oc, rc, tc, uc, ic = ref.step(np.clip(a, -1.0, 1.0))
         assert np.array_equal(ob, oc) and rb == rc and (tb, ub) == (tc, uc)
-        assert ib == ic
+        assert ib.keys() == ic.keys() and all(np.array_equal(ib[k], ic[k]) for k in ib)
         assert big.observation_space.contains(ob)
         if tb or ub:
             break
