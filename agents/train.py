@@ -5,6 +5,7 @@ Usage::
     python agents/train.py configs/train_ppo_pump.yaml [--total-timesteps N] [--out DIR]
                                                        [--seed S] [--engine sb3|rllib]
                                                        [--no-progress]
+                                                       [--resume auto|PATH]
 
 Config keys (YAML mapping):
 
@@ -26,9 +27,21 @@ Config keys (YAML mapping):
   ``algo_kwargs`` (passed to the SB3 constructor), ``out`` (output directory, default
   ``out/train/<config name>``).
 
+* ``checkpoint_every`` (env steps, default 10000; 0: only at the end): periodic
+  checkpoints, so a run that is killed or times out keeps its progress.
+
 SB3 writes ``<out>/model.zip`` and TensorBoard logs under ``<out>/tb`` (``tensorboard
---logdir <out>/tb``); RLlib writes ``<out>/rllib_checkpoint`` and ``<out>/progress.csv``.
-Both write the resolved config ``<out>/config.yaml`` and show a tqdm progress bar.
+--logdir <out>/tb``), and every ``checkpoint_every`` steps
+``<out>/checkpoints/model_<steps>_steps.zip`` (SAC: with its replay buffer). RLlib writes
+``<out>/rllib_checkpoint`` (also every ``checkpoint_every`` steps) and
+``<out>/progress.csv``. Both write the resolved config ``<out>/config.yaml`` at the start
+and show a tqdm progress bar.
+
+Resume (SB3): ``--resume auto`` continues from the newest checkpoint in
+``<out>/checkpoints`` (or ``<out>/model.zip`` if there is none), ``--resume PATH`` from
+that file; training continues to ``total_timesteps`` counted from the start of the first
+run (the timestep counter, TensorBoard curve and, for SAC, the replay buffer carry on; the
+envs start fresh episodes).
 """
 
 from __future__ import annotations
@@ -55,6 +68,7 @@ ALLOWED = (
     "policy_kwargs",
     "algo_kwargs",
     "out",
+    "checkpoint_every",
 )
 
 
@@ -88,7 +102,26 @@ def load_config(path: str) -> dict:
     cfg["algo_kwargs"] = dict(cfg.get("algo_kwargs") or {})
     name = os.path.splitext(os.path.basename(path))[0]
     cfg["out"] = cfg.get("out") or os.path.join("out", "train", name)
+    cfg["checkpoint_every"] = check_int("checkpoint_every", cfg.get("checkpoint_every", 10_000),
+                                        0)  # fmt: skip
     return cfg
+
+
+def find_checkpoint(out: str) -> str | None:
+    """The newest SB3 checkpoint of a run directory ``out``: the highest step count in
+    ``out/checkpoints/model_<steps>_steps.zip``, else ``out/model.zip``, else None."""
+    import re
+
+    d = os.path.join(out, "checkpoints")
+    best, path = -1, None
+    if os.path.isdir(d):
+        for f in os.listdir(d):
+            m = re.fullmatch(r"model_(\d+)_steps\.zip", f)
+            if m and int(m.group(1)) > best:
+                best, path = int(m.group(1)), os.path.join(d, f)
+    if path is None and os.path.exists(os.path.join(out, "model.zip")):
+        path = os.path.join(out, "model.zip")
+    return path
 
 
 def make_single_vec_env(env_id: str, env_kwargs: dict, n_envs: int, seed: int):
@@ -167,10 +200,17 @@ class TqdmProgress:
         return _Cb()
 
 
-def train(cfg: dict, progress: bool = True):
+def train(cfg: dict, progress: bool = True, resume: str | None = None):
     """Train per ``cfg`` on its ``engine`` (see module docstring); return (what the engine
-    trained, path of the saved policy)."""
-    return ENGINES[cfg.get("engine", "sb3")](cfg, progress)
+    trained, path of the saved policy). ``resume``: "auto" or a checkpoint path (SB3)."""
+    engine = cfg.get("engine", "sb3")
+    if resume is not None:
+        if engine != "sb3":
+            from catomenv.errors import ConfigError
+
+            raise ConfigError(f"--resume supports engine: sb3 only, not {engine!r}")
+        return train_sb3(cfg, progress, resume=resume)
+    return ENGINES[engine](cfg, progress)
 
 
 def _write_config(cfg: dict) -> None:
@@ -178,35 +218,60 @@ def _write_config(cfg: dict) -> None:
         yaml.safe_dump(cfg, fh, sort_keys=False)
 
 
-def train_sb3(cfg: dict, progress: bool = True):
-    """Stable-Baselines3: return (model, path of model.zip)."""
+def train_sb3(cfg: dict, progress: bool = True, resume: str | None = None):
+    """Stable-Baselines3: return (model, path of model.zip). ``resume``: "auto" (the newest
+    checkpoint of ``out``, :func:`find_checkpoint`) or the path of a saved model."""
     from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.utils import set_random_seed
 
+    from catomenv.errors import ConfigError
+
     os.makedirs(cfg["out"], exist_ok=True)
+    if resume == "auto":
+        resume = find_checkpoint(cfg["out"])
+        if resume is None:
+            raise ConfigError(f"--resume auto: no checkpoint in {cfg['out']!r}")
+    if resume is not None and not os.path.exists(resume):
+        raise ConfigError(f"--resume: no such checkpoint {resume!r}")
+    _write_config(cfg)
     set_random_seed(cfg["seed"])
     if cfg["multiagent"]:
         venv = make_parallel_vec_env(cfg["scene"], cfg["env_kwargs"], cfg["n_envs"], cfg["seed"])
     else:
         venv = make_single_vec_env(cfg["env_id"], cfg["env_kwargs"], cfg["n_envs"], cfg["seed"])
     algo = {"ppo": PPO, "sac": SAC}[cfg["algo"]]
-    model = algo(
-        cfg["policy"],
-        venv,
-        seed=cfg["seed"],
-        verbose=0,
-        tensorboard_log=os.path.join(cfg["out"], "tb"),
-        policy_kwargs=cfg["policy_kwargs"] or None,
-        **cfg["algo_kwargs"],
-    )
+    if resume is None:
+        model = algo(
+            cfg["policy"],
+            venv,
+            seed=cfg["seed"],
+            verbose=0,
+            tensorboard_log=os.path.join(cfg["out"], "tb"),
+            policy_kwargs=cfg["policy_kwargs"] or None,
+            **cfg["algo_kwargs"],
+        )
+    else:
+        model = algo.load(resume, env=venv, tensorboard_log=os.path.join(cfg["out"], "tb"))
+        # CheckpointCallback's name of the buffer saved with model_<k>_steps.zip
+        head, tail = os.path.split(resume)
+        buf = os.path.join(head, "model_replay_buffer_" + tail[len("model_"):-4] + ".pkl")
+        if cfg["algo"] == "sac" and os.path.exists(buf):
+            model.load_replay_buffer(buf)
+    callbacks = [TqdmProgress.make(cfg["total_timesteps"], progress)]
+    if cfg.get("checkpoint_every", 0):
+        callbacks.append(CheckpointCallback(
+            save_freq=max(cfg["checkpoint_every"] // cfg["n_envs"], 1),
+            save_path=os.path.join(cfg["out"], "checkpoints"), name_prefix="model",
+            save_replay_buffer=cfg["algo"] == "sac"))  # fmt: skip
     model.learn(
-        total_timesteps=cfg["total_timesteps"],
-        callback=TqdmProgress.make(cfg["total_timesteps"], progress),
+        total_timesteps=max(cfg["total_timesteps"] - model.num_timesteps, 0),
+        callback=CallbackList(callbacks),
         tb_log_name=cfg["algo"],
+        reset_num_timesteps=resume is None,
     )
     path = os.path.join(cfg["out"], "model.zip")
     model.save(path)
-    _write_config(cfg)
     venv.close()
     return model, path
 
@@ -235,6 +300,8 @@ def main(argv=None) -> int:
     p.add_argument("--out", default=None, help="output directory (override the config)")
     p.add_argument("--engine", default=None, choices=("sb3", "rllib"), help="override the config")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.add_argument("--resume", default=None, metavar="auto|PATH",
+                   help="continue from the newest checkpoint of --out (auto) or a file (SB3)")
     a = p.parse_args(argv)
     try:
         cfg = load_config(a.config)
@@ -246,7 +313,7 @@ def main(argv=None) -> int:
             cfg["out"] = a.out
         if a.engine is not None:
             cfg["engine"] = a.engine
-        _, path = train(cfg, progress=not a.no_progress)
+        _, path = train(cfg, progress=not a.no_progress, resume=a.resume)
     except CatomenvError as exc:
         print(f"train: error: {exc}", file=sys.stderr)
         return 2

@@ -15,8 +15,8 @@ class PumpActuatorEnv(CatomEnv):
     Consecutive modules are attached to opposite walls and rotate in opposite directions
     (mechanism M-III); forces accumulate up the column (Eq. (25)) and the top module pushes
     the wall, ``F = f_III(h)`` of Eq. (26) with ``h`` of Eq. (7) and each module's own
-    torque in Eq. (25). With the zero action (the paper's rule) the wall force is exactly Eq. (6)
-    (``catomenv.analytic.pump_force``). A module cut off from the wall (it or a module
+    torque in Eq. (25). With the zero action (the paper's rule) the wall force is exactly
+    Eq. (6) (``catomenv.analytic.pump_force``). A module cut off from the wall (it or a module
     above it stuck or released) contributes nothing and does no work. The column never
     deactivates: the episode's full extension is ``n_cycles`` cycles of 2r.
 """

@@ -36,7 +36,8 @@ def rule_force(scene: str, p: dict, H) -> np.ndarray:
     r, tau, mu = p["r"], p["tau"], p["mu"]
     if scene == "pump":
         with np.errstate(invalid="ignore"):
-            return np.asarray(A.pump_force(H, r, tau, p["Nz"], mu), dtype=np.float64).reshape(H.shape)
+            F = A.pump_force(H, r, tau, p["Nz"], mu)
+        return np.asarray(F, dtype=np.float64).reshape(H.shape)
     if scene == "square":
         return np.asarray(A.square_force(H, r, tau, p["Nz"], p["Nx"], mu, 1, p["window"]),
                           dtype=np.float64).reshape(H.shape)  # fmt: skip

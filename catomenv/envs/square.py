@@ -18,8 +18,8 @@ class SquareActuatorEnv(CatomEnv):
     ``i = m n_x + j`` is module ``j`` of row ``m``); row ``m`` reattaches up to
     ``a_max = 1 + p m`` times (p = 2 single, 3 double window) and then deactivates at the
     alignment point, so modules deactivate row by row (Eqs. (4)-(5)). Each engaged module
-    pushes with ``f_I(h_i)`` of Eq. (16) scaled by its own torque; with the zero action (the paper's rule)
-    the wall force is exactly Eq. (1) (``catomenv.analytic.square_force``). See
+    pushes with ``f_I(h_i)`` of Eq. (16) scaled by its own torque; with the zero action (the
+    paper's rule) the wall force is exactly Eq. (1) (``catomenv.analytic.square_force``). See
     :mod:`catomenv.fidelity.m1_rolling` for the hold/release model.
 """
         + COMMON_DOC

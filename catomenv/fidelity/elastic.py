@@ -93,7 +93,6 @@ from ..errors import ConfigError
 from ..physics import FIXED, NO_BOND, WEAK
 from ..validation import check_int, check_real
 from .base import (
-    RECONNECT_HOLD,
     RECONNECT_INDEX_RULE,
     RECONNECT_RELEASE,
     STATUS_DEACTIVATED,

@@ -5,8 +5,6 @@ import sys
 
 import gymnasium as gym
 import numpy as np
-
-from catomenv.envs import spec as spec_mod
 import pytest
 import yaml
 
@@ -19,6 +17,7 @@ from catomenv.baselines import (
     load_schedule,
     make_policy,
 )
+from catomenv.envs import spec as spec_mod
 from catomenv.errors import ConfigError
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -137,3 +136,38 @@ def test_train_and_evaluate_plumbing(tmp_path):
     with pytest.raises(ConfigError, match="algo"):
         cfg_path.write_text(yaml.safe_dump({"algo": "dqn", "env_id": "x"}))
         load_config(str(cfg_path))
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_train_checkpoints_periodically_and_resumes(tmp_path, algo):
+    """A run saves every checkpoint_every steps; --resume auto continues from the newest
+    checkpoint with the step counter (and SAC's replay buffer) carried on."""
+    from train import find_checkpoint, load_config, main, train
+
+    kw = {"n_steps": 64, "batch_size": 64, "n_epochs": 1} if algo == "ppo" else {
+        "learning_starts": 10**4, "buffer_size": 1000}  # fmt: skip (no updates: fast)
+    cfg_path = tmp_path / "t.yaml"
+    cfg_path.write_text(yaml.safe_dump({
+        "algo": algo, "env_id": "catomenv/PumpActuator-v1",
+        "env_kwargs": {"Nz": 3, "n_cycles": 1}, "n_envs": 1, "total_timesteps": 192,
+        "seed": 0, "algo_kwargs": kw, "out": str(tmp_path / "run"), "checkpoint_every": 64,
+    }))  # fmt: skip
+    cfg = load_config(str(cfg_path))
+    assert find_checkpoint(cfg["out"]) is None
+    with pytest.raises(ConfigError, match="no checkpoint"):
+        train(cfg, progress=False, resume="auto")
+    model, _ = train(cfg, progress=False)
+    ck = sorted(os.listdir(tmp_path / "run" / "checkpoints"))
+    assert [f for f in ck if f.endswith(".zip")] == [
+        f"model_{k}_steps.zip" for k in (128, 192, 64)]  # fmt: skip (sorted as strings)
+    if algo == "sac":
+        assert "model_replay_buffer_192_steps.pkl" in ck
+    assert find_checkpoint(cfg["out"]).endswith("model_192_steps.zip")
+    assert model.num_timesteps == 192
+    # a longer run resumed from the newest checkpoint: the counter goes on from 192
+    resumed, path = train({**cfg, "total_timesteps": 320}, progress=False, resume="auto")
+    assert resumed.num_timesteps == 320
+    assert find_checkpoint(cfg["out"]).endswith("model_320_steps.zip")
+    if algo == "sac":  # the 191 transitions stored at the checkpoint (SB3 saves before
+        assert resumed.replay_buffer.size() == 191 + 128  # it stores a step's) + 128 new
+    assert main([str(cfg_path), "--resume", str(tmp_path / "nope.zip"), "--no-progress"]) == 2

@@ -241,4 +241,8 @@ def test_random_action_sequences_are_deterministic(case):
     assert len(out1) == len(out2)
     assert np.array_equal(out1[0], out2[0])
     for a, b in zip(out1[1:], out2[1:]):
-        assert np.array_equal(a[0], b[0]) and a[1:] == b[1:]
+        assert np.array_equal(a[0], b[0]) and a[1:4] == b[1:4]
+        # info: the same keys, equal scalars and equal per-module arrays
+        assert [k for k, _ in a[4]] == [k for k, _ in b[4]]
+        for (k, x), (_, y) in zip(a[4], b[4]):
+            assert np.array_equal(x, y) and np.asarray(x).dtype == np.asarray(y).dtype, k
