@@ -37,9 +37,10 @@ an obs of shape ``(n_obs,)`` gives an action ``(2 n,)``, an obs ``(k, n_obs)`` g
   mechanism M-I (the square actuator and the M-I primitive): no torque close to the
   alignment point, where a module's local efficiency f_I(h, mu) / f_I(h, 0) is low, so the
   torque acts only where it does net positive work for the design energy weight
-  w_energy = 0.8 (:data:`POSITIVE_WORK_W_ENERGY`; the file's comment derives it). It is
-  not a pump schedule (the pump's phase means another angle), and in the DEM square it
-  fires only where the modules reach that phase.
+  :data:`POSITIVE_WORK_W_ENERGY` (the one place it is stated; the file's comment derives
+  it). **It is a schedule for mechanism M-I in the rigid model only**: the pump's phase is
+  another angle (there it is worse than the fixed schedule), and in the DEM square the
+  modules do not reach that phase under load, so it never fires there.
 """
 
 from __future__ import annotations
@@ -61,8 +62,11 @@ STATUS_NAMES["idle"] = spec.MODULE_FEATURES.index("idle")
 #: u_rec of each reconnection name (spec.ACTION_DOC)
 RECONNECT_U = {"index": spec.RECONNECT_TO_U[0], "hold": spec.RECONNECT_TO_U[1],
                "release": spec.RECONNECT_TO_U[2]}  # fmt: skip
-#: the energy weight configs/schedules/paper_positive_work.yaml is designed for
-POSITIVE_WORK_W_ENERGY = 0.8
+#: the design energy weight of configs/schedules/paper_positive_work.yaml: a module's torque
+#: pays off (force reward above w_energy times its work, per unit elongation) where the
+#: local efficiency f_I(h, mu) / f_I(h, 0) of M-I exceeds w_energy; at mu = 0.1 it falls
+#: to 0.735 at the schedule's threshold (normalised phase 0.75)
+POSITIVE_WORK_W_ENERGY = 0.75
 
 
 def _n_active(n_obs: int) -> int:

@@ -85,6 +85,26 @@ def _line(img: np.ndarray, x0, y0, x1, y1, width: float, colour) -> None:
     img[ya:yb, xa:xb][d2 <= (width / 2.0) ** 2] = colour
 
 
+def dem_projection(backend):
+    """The x-z projection of :func:`dem_frame`: (px, scale px/m, lower corner m, oz), px
+    mapping positions (..., 3) in m to pixel coordinates (x, y). Fits every body except
+    the pump's device (radius > 10 r) into the frame below the bar."""
+    b, r = backend.driver.sim.bodies, backend.r
+    big = b.radius > 10.0 * r
+    pos, rad = b.pos, b.radius
+    lo = np.min(np.where(big[:, None], np.inf, pos - rad[:, None]), axis=0)
+    hi = np.max(np.where(big[:, None], -np.inf, pos + rad[:, None]), axis=0)
+    s = min((WIDTH - 8) / max(hi[0] - lo[0], r), (HEIGHT - BAR - 8) / max(hi[2] - lo[2], r))
+    ox = 4 + 0.5 * ((WIDTH - 8) - s * (hi[0] - lo[0]))
+    oz = HEIGHT - 4 - 0.5 * ((HEIGHT - BAR - 8) - s * (hi[2] - lo[2]))
+
+    def px(p):
+        p = np.asarray(p, dtype=np.float64)
+        return ox + s * (p[..., 0] - lo[0]), oz - s * (p[..., 2] - lo[2])
+
+    return px, s, lo, oz
+
+
 def dem_frame(backend) -> np.ndarray:
     """The DEM state of ``backend`` (elastic or rigid-frames) projected on x-z."""
     from ..physics import FIXED, WEAK
@@ -96,14 +116,7 @@ def dem_frame(backend) -> np.ndarray:
     r = backend.r
     big = b.radius > 10.0 * r  # the pump's device: a wall, drawn as its lower edge
     pos, rad = b.pos, b.radius
-    lo = np.min(np.where(big[:, None], np.inf, pos - rad[:, None]), axis=0)
-    hi = np.max(np.where(big[:, None], -np.inf, pos + rad[:, None]), axis=0)
-    s = min((WIDTH - 8) / max(hi[0] - lo[0], r), (HEIGHT - BAR - 8) / max(hi[2] - lo[2], r))
-    ox = 4 + 0.5 * ((WIDTH - 8) - s * (hi[0] - lo[0]))
-    oz = HEIGHT - 4 - 0.5 * ((HEIGHT - BAR - 8) - s * (hi[2] - lo[2]))
-
-    def px(p):
-        return ox + s * (p[..., 0] - lo[0]), oz - s * (p[..., 2] - lo[2])
+    px, s, lo, oz = dem_projection(backend)
 
     ms = backend.module_state()
     act = np.full(b.n, -1)
