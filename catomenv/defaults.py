@@ -210,7 +210,8 @@ _COMMON = {"E": MODULE["E"], "r": MODULE["r"], "tau": ACTUATION["tau"], "force_c
 #: the backends' mu: [0, 1] for the M-I scenes; [0, 2] for the pump, the configs' range
 #: (MODULE["mu"]). Above mu-bar = 0.316 (Appendix A.2.1) the rigid model of the pump can
 #: wedge (a non-positive denominator of Eq. (25): catomenv.analytic's inf); the analytic
-#: backend then reports the capped force and the envs' ``wedged`` flag (catomenv.envs.spec)
+#: backend's column then locks (no force from the wedged module up, m3_pump.m3_forces) and the
+#: envs set their ``wedged`` flag (catomenv.envs.spec)
 MU_M1 = _real(0.1, 0.0, 1.0)
 MU_PUMP = _real(0.04, 0.0, 2.0)
 BACKEND_SCENE = {

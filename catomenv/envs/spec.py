@@ -62,8 +62,9 @@ GLOBAL_FEATURE_DOC = {
     "only, 0 where that force is not positive and finite)",
     "wedged": "1 if the rigid model is wedged by friction here: no finite equilibrium of the "
     "rolling motion (a non-positive denominator of Eq. (25), the pump above mu-bar = 0.316; "
-    "catomenv.analytic's inf). Analytic fidelity: in the current state (the force is then "
-    "the cap, force_cap tau/r per module); DEM fidelities: the paper's rule at this Delta H",
+    "catomenv.analytic's inf). Analytic fidelity: in the current state (the column then "
+    "locks: no force from the wedged module up); DEM fidelities: the paper's rule at this "
+    "Delta H",
 }
 MODULE_FEATURES = tuple(MODULE_FEATURE_DOC)
 GLOBAL_FEATURES = tuple(GLOBAL_FEATURE_DOC)

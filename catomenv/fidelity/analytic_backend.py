@@ -215,7 +215,8 @@ class AnalyticBackend(ActuatorBackend):
     before the last fixed module, default 1); pump: ``Nz`` (modules in the column,
     default 10), ``n_cycles`` (stroke in cycles of 2r, default 2). All: ``mu`` (friction
     coefficient, square/primitive [0, 1] default 0.1, pump [0, 2] default 0.04; above
-    mu-bar = 0.316 the pump can wedge: :attr:`wedged`, the force capped), ``E``
+    mu-bar = 0.316 the pump can wedge: :attr:`wedged`, no force from the wedged module
+    up), ``E``
     (Pa, accepted for interface compatibility; rigid modules ignore it), ``r`` (m),
     ``tau`` (N m), ``force_cap`` (per-module force cap in tau/r, default 20).
 

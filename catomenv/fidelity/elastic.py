@@ -26,9 +26,22 @@ Controls reach the kernel: the torque of module ``i`` is ``tau_i * torque_axis_i
 and its reconnect mode goes to ``Bodies.reconnect`` (Sec. 3.3 rule, HOLD, RELEASE), which
 the cohesion kernel applies every step (:mod:`catomenv.physics.cohesion`). The actuation
 torque is reacted through the weak connection: a module being released (RELEASE) or
-holding no connection (no weak partner and HOLD) is driven with zero torque, so that it
-cannot spin up freely. Deactivated modules (rolled past the end of their line, Sec. 3.1.1,
+without a weak partner (whatever its mode) is driven with zero torque, so that it cannot
+spin up freely. Deactivated modules (rolled past the end of their line, Sec. 3.1.1,
 released by the driver) ignore the controls (torque 0, RELEASE).
+
+Bond strength (``weak_strength``, N; default :data:`catomenv.defaults.WEAK_BOND_STRENGTH`
+= 6.77e-6, the paper's "several uN" of Sec. 2; strong bonds
+:data:`catomenv.defaults.STRONG_TO_WEAK` = 3 times it; None: unbreakable, the setting of
+the paper's simulations, Sec. 3.2, that the measurement configs keep): after every
+quasi-static step (and every :meth:`ElasticBackend.dynamic_steps` call) the relaxed state
+is checked, the bonds loaded beyond their strength in tension or shear break
+(:meth:`catomenv.physics.Simulation.break_overloaded_bonds`; weak ones first) and the
+structure is relaxed and measured again; :attr:`ElasticBackend.bonds_broken` counts them.
+A held weak bond under the displacement-controlled wall therefore breaks and releases its
+module instead of stretching without limit. The check is on the relaxed state, not inside
+the contact law, because the loading program's fast moves load the bonds with transients
+that the quasi-static device never sees.
 
 Observation (:meth:`ElasticBackend.module_state`), from the DEM state:
 
@@ -43,11 +56,17 @@ Observation (:meth:`ElasticBackend.module_state`), from the DEM state:
   for M-III (pump) the next module up the column, the device for the top one;
 * ``status``: DEACTIVATED (released by the driver at the end of its line), RELEASED (no
   weak partner), STUCK (a weak partner, and touching a fixed module the index rule would
-  reconnect to -- it holds its old connection past the reattachment point), else ENGAGED.
+  reconnect to -- it holds its old connection past the reattachment point), IDLE (a weak
+  partner, not stuck, but no compressive force on what it pushes: a jammed module), else
+  ENGAGED;
+* ``sliding``: its pushing contact is at the Coulomb limit, ``|Fs| >= (1 - sliding_tol)
+  mu Fn`` (``sliding_tol`` of :data:`catomenv.defaults.DIAGNOSTICS`), False when it does
+  not touch.
 
 Torque work (:meth:`ElasticBackend.torque_work`): ``sum_i |tau_i| |dphi_i|`` over the
-modules engaged at the start of a step, ``dphi_i`` the rotation of the module about its
-torque axis over the step (from ``Bodies.quat``), counted from the reset.
+modules engaged or idle at the start of a step (the torqued ones), ``dphi_i`` the
+rotation of the module about its torque axis over the step (from ``Bodies.quat``), counted
+from the reset.
 
 Scales (``stroke``, ``cycle``, ``phase_scale``, ``attachment_scale``, ``force_scale``,
 ``dphi_cycle``) are those of the analytic backend of the same scene, so that observations
@@ -66,14 +85,17 @@ off Eq. (25) on a 3-module pump against 2e-5 and 1e-4 smooth, at the same cost),
 per phase, default 30000 steps: a structure without load -- every torque zero or every
 module released -- has no meaningful unbalanced-force ratio and runs into the budget;
 loaded scenes converge within it, e.g. the 10-module pump in < 15000 steps per
-increment). Unknown keywords are refused by name. Every default and range:
-:func:`catomenv.defaults.backend_kwargs` (the env backends' DEM settings, and why they
-differ from the measurement defaults: :data:`catomenv.defaults.ENV_DEM`).
+increment), ``weak_strength`` (above). Unknown keywords are refused by name. Every
+default and range: :func:`catomenv.defaults.backend_kwargs` (the env backends' DEM
+settings, and why they differ from the measurement defaults:
+:data:`catomenv.defaults.ENV_DEM`).
 
 Dynamic time mode: the wall speed matters. With Cundall's local damping a module follows
 the wall only up to some speed: on the M-I primitive (defaults) it keeps contact at
-1e-4 m/s (mean force ~ the quasi-static one, oscillating) but loses it at 1e-3 m/s (the
-envs' default ``wall_velocity``): zero force.
+1e-4 m/s (mean force ~ the quasi-static one, oscillating; the envs' default
+``wall_velocity``) but loses it at 1e-3 m/s: zero force. One :meth:`dynamic_steps` call
+moves the wall by :meth:`dynamic_step_length`, which sizes a dynamic episode to the
+stroke.
 
 Reset: the relaxed initial structure is built once and restored by copy (deterministic;
 the seed is not used: the DEM has no randomness). ``elongation > 0`` is reached by one
