@@ -20,6 +20,7 @@ from ..fidelity import make_backend
 from ..fidelity.base import STATUS_ENGAGED, STATUS_IDLE
 from ..validation import check_choice, check_keys, check_real
 from .spec import (
+    ACTION_DOC,
     END_CAUSES,
     GLOBAL_FEATURE_DOC,
     MODULE_FEATURE_DOC,
@@ -43,14 +44,10 @@ COMMON_DOC = """
     reconnection rule, so an untrained policy (action mean 0) starts from the baseline and
     explores around it.
 
-    | index      | name    | decoding (catomenv.envs.spec.ACTION_DOC)                       |
-    |------------|---------|----------------------------------------------------------------|
-    | ``2i``     | u_tau   | torque ``tau_i = clip(1 + 2 u, -1, 1) * tau`` (N m): ``u >= 0`` |
-    |            |         | +tau (the paper's; + = rolling direction that elongates the    |
-    |            |         | actuator), ``u = -1/2`` no torque, ``u = -1`` -tau (resist)     |
-    | ``2i + 1`` | u_rec   | ``u < -1/3``: release the weak connection; ``-1/3 <= u < 1/3``: |
-    |            |         | the paper's highest-index rule (Sec. 3.3); ``u >= 1/3``: hold   |
-    |            |         | the current connection (make no new one)                       |
+    Entry ``2i`` is module i's u_tau, entry ``2i + 1`` its u_rec, decoded as the one
+    table :data:`catomenv.envs.spec.ACTION_DOC`:
+
+    ACTTABLE
 
     Out-of-range finite values are clipped (torque) or thresholded (reconnection); NaN or
     inf anywhere raises ConfigError. ``action_format="dict"`` gives the structured view
@@ -177,8 +174,29 @@ COMMON_DOC = (
     .replace("NGLOB", str(N_GLOBAL_FEATURES))
     .replace("MODTABLE", feature_table(MODULE_FEATURE_DOC, "feature (per module)"))
     .replace("GLOBTABLE", feature_table(GLOBAL_FEATURE_DOC, "global"))
+    .replace("ACTTABLE", feature_table(ACTION_DOC, "entry"))
     .replace("MODINFO", ", ".join(f"``{k}`` ({v})" for k, v in MODULE_INFO.items()))
 )
+
+#: the Version History section of every env docstring (the ids are registered as -v1)
+VERSION_HISTORY = """
+    ## Version History
+
+    * v1 (current): the zero action is the paper's rule (u_tau >= 0 is +tau, u_rec in
+      [-1/3, 1/3) the index rule, >= 1/3 hold); the observation gained the per-module
+      ``idle``, ``touching`` and ``sliding`` columns and the ``jammed`` and ``wedged``
+      globals, ``wall_force`` and ``payload`` are ``tanh(x / unit)`` and ``time`` counts
+      towards the env's own limit; an engaged module is one that presses on what it
+      pushes; the analytic reset starts loaded as under the paper's rule; episode length
+      from the stroke in every time mode (``gym.make`` adds the matching TimeLimit); the
+      lift payload defaults to 0.8 of the lift capacity; rewards bounded (100 tau/r per
+      module); step() after the end refused; DEM fidelities: weak bonds of the paper's
+      strength (6.77 uN) break under load, a DEM instability ends the episode, a module
+      without a weak partner gets no torque; ``render()`` draws the DEM positions;
+      pump ``mu`` up to 2 (wedging above mu-bar observable).
+    * v0: first version (no longer registered: ``gym.make`` of a v0 id raises
+      Gymnasium's DeprecatedEnv naming v1).
+"""
 
 #: the batched env step of a fidelity, if it has one (module, class): many copies per call
 BATCHED_STEP = {"analytic": ("catomenv.envs.batched", "AnalyticEnvBatch")}

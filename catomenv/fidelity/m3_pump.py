@@ -183,8 +183,9 @@ def m3_forces(s, c, sb, cb, taus, r, k, mu, direction, N):
     :func:`catomenv.analytic.pump_normal_forces`): a non-positive denominator, or a module
     with tau_i > 0 that would need N_i <= 0, has no finite equilibrium (the analytic
     model's ``inf``, possible above mu-bar = 0.316, Appendix A.2.1). A wedged column locks:
-    the DEM delivers almost nothing there (0.05-0.09 tau/r per module at mu = 0.7 and 1,
-    docs/rl.md), so that module and every one above get N_i = 0 and ``wedged`` is True.
+    the DEM delivers almost nothing there (0.050 and 0.073 tau/r per module on the wedged
+    steps at mu = 0.7 and 1, docs/rl.md), so that module and every one above get N_i = 0
+    and ``wedged`` is True.
     """
     n = s.shape[0]
     prev = 0.0
