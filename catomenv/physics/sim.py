@@ -514,13 +514,20 @@ class Simulation:
 
     def break_overloaded_bonds(self, weak: float, strong: float) -> np.ndarray:
         """Break every bond loaded beyond its strength (N): WEAK bonds ``weak``, STRONG ones
-        ``strong``, in tension (-Fn > S) or shear (|Fs| > S + mu Fn), the criterion of the
-        contact law (:func:`catomenv.physics.contact.contact_row`), applied to the current
-        state. Broken as Yade's SetBreakingState: the contact stays frictional, its moments
-        are released (their energy booked as fracture loss) and ``cohesionBroken`` is
-        latched (no re-bond until the contact is erased). For quasi-static programs, whose
-        fast moves load the bonds with transients the device never sees: check the relaxed
-        state. Returns the (k, 2) body ids of the bonds broken."""
+        ``strong``, the criteria of the contact law (:func:`catomenv.physics.contact.
+        contact_row`) applied to the current state. In tension (-Fn > S) the interaction is
+        erased as the law erases it (:func:`catomenv.physics.contact.erase_contact`: the
+        springs' energy booked as fracture loss); in shear (|Fs| > S + mu Fn) it is broken
+        as Yade's SetBreakingState: the contact stays frictional (the next step brings Fs
+        to the friction limit), its moments are released (their energy booked as fracture
+        loss) and ``cohesionBroken`` is latched (no re-bond until the contact is erased).
+        For quasi-static programs, whose fast moves load the bonds with transients the
+        device never sees: check the relaxed state (bodies at rest: an erased bond's force
+        still enters the trapezoidal work of the next step, 0.5 Fn dx, which is then 0).
+        Returns the (k, 2) body ids of the bonds broken."""
+        from .contact import erase_contact
+
+        self._coerce_writable()
         C, v = self._C, self._P.values
         k = self._live()
         kind = C.meta[k, M_KIND]
@@ -529,18 +536,25 @@ class Simulation:
         fn = st[:, ST_FN]
         fs = np.sqrt(np.sum(st[:, ST_FS : ST_FS + 3] ** 2, axis=1))
         cls = C.ids[k, ID_CLS].astype(np.int64)
-        over = (kind != NO_BOND) & ((-fn > S) | (fs > S + fn * v[cls, PT_MU]))
-        rows, cls = k[over], cls[over]
-        if rows.size:
-            mb2 = np.sum(C.state[rows, BD_MB : BD_MB + 3] ** 2, axis=1)
-            lost = 0.5 * (mb2 * v[cls, PT_IKR] + C.state[rows, BD_MT] ** 2 * v[cls, PT_IKTW])
-            self._R.acc[A_FRAC] += float(np.sum(lost))
-            C.meta[rows, M_KIND] = NO_BOND
-            C.meta[rows, M_FLAGS] |= F_BROKEN
-            C.state[rows, BD_MB : BD_MB + 3] = 0.0
-            C.state[rows, BD_MT] = 0.0
-            self._R.status[S_NBREAK] += rows.size
+        bonded = kind != NO_BOND
+        tension = bonded & (-fn > S)
+        shear = bonded & ~tension & (fs > S + fn * v[cls, PT_MU])
+        rows = k[tension | shear]
         ids = C.ids[rows].astype(np.int64)
+        frac = 0.0
+        for row in k[tension]:
+            frac += self._call(erase_contact, row, C.state[row, ST_UN], C, self._P)
+        rs, cs = k[shear], cls[shear]
+        if rs.size:
+            mb2 = np.sum(C.state[rs, BD_MB : BD_MB + 3] ** 2, axis=1)
+            mt2 = C.state[rs, BD_MT] ** 2
+            frac += float(np.sum(0.5 * (mb2 * v[cs, PT_IKR] + mt2 * v[cs, PT_IKTW])))
+            C.meta[rs, M_KIND] = NO_BOND
+            C.meta[rs, M_FLAGS] |= F_BROKEN
+            C.state[rs, BD_MB : BD_MB + 3] = 0.0
+            C.state[rs, BD_MT] = 0.0
+        self._R.acc[A_FRAC] += frac
+        self._R.status[S_NBREAK] += rows.size
         return np.stack([ids[:, ID_I], ids[:, ID_J]], axis=1)
 
     def weak_partners(self, i: int) -> np.ndarray:

@@ -142,3 +142,62 @@ def test_cantilever_chain_deflection_matches_rotational_and_shear_springs():
     assert expected > 5 * (n - 1) * f / KS
     # the clamp carries the tip force (reaction on the kinematic body 0)
     assert sim.reaction_force(-1)[2] == pytest.approx(f, rel=1e-5)
+
+
+def _stretched_pair(kind, stretch_steps=300, mu=0.0, shear=False):
+    """An unbreakable bond loaded by a kinematic pull (tension, or shear if ``shear``)."""
+    b, mt = _pair(kind, mu=mu)
+    if shear:
+        b.pos[1, 0] -= 1e-9  # pre-compressed: Fn = KN 1e-9 > 0
+        b.vel[1] = [0.0, 0.0, 1e-4]
+    else:
+        b.vel[1] = [1e-4, 0.0, 0.0]
+    sim = Simulation(b, mt, DEMParams(track_energy=True))
+    sim.step(stretch_steps)
+    sim.set_velocity([1], [0.0, 0.0, 0.0])  # at rest, as the relaxed states it is used on
+    sim.step(1)
+    return sim
+
+
+@pytest.mark.parametrize("kind", [WEAK, STRONG])
+def test_break_overloaded_bonds_in_tension_by_kind(kind):
+    """The strength check of the env backends (Simulation.break_overloaded_bonds): the
+    contact law's criterion -Fn > S, on the current state, per bond kind."""
+    sim = _stretched_pair(kind)
+    c = sim.contacts()
+    load = -c["fn"][0]
+    assert load > 0 and c["kind"][0] == kind
+    other = (np.inf, 0.5 * load) if kind == WEAK else (0.5 * load, np.inf)
+    assert len(sim.break_overloaded_bonds(*other)) == 0  # the other kind's strength
+    assert len(sim.break_overloaded_bonds(1.01 * load, 1.01 * load)) == 0  # strong enough
+    assert sim.contacts()["kind"][0] == kind and sim.n_broken == 0
+    broken = sim.break_overloaded_bonds(0.99 * load, 0.99 * load)
+    np.testing.assert_array_equal(broken, [[0, 1]])
+    # broken in tension: erased as the contact law erases it, its energy a fracture loss
+    assert sim.contacts()["i"].size == 0 and sim.n_broken == 1
+    e = sim.energy()
+    assert e["fracture_dissipation"] == pytest.approx(0.5 * load**2 / KN, rel=1e-9)
+    sim.step(5)
+    assert sim.contacts()["i"].size == 0
+    assert abs(sim.energy()["balance_error"]) < 1e-6 * e["fracture_dissipation"]
+
+
+def test_break_overloaded_bonds_in_shear_beyond_friction():
+    mu = 0.2
+    sim = _stretched_pair(WEAK, stretch_steps=200, mu=mu, shear=True)
+    c = sim.contacts()
+    fn, fs = c["fn"][0], np.linalg.norm(c["fs"][0])
+    assert fn > 0 and fs > mu * fn
+    S = fs - mu * fn  # the strength the shear load needs beyond friction
+    err0 = sim.energy()["balance_error"]  # of the pre-compressed start, before any break
+    assert len(sim.break_overloaded_bonds(1.01 * S, np.inf)) == 0
+    assert len(sim.break_overloaded_bonds(0.99 * S, np.inf)) == 1
+    c = sim.contacts()
+    assert c["i"].size == 1 and c["kind"][0] == NO_BOND  # compressed: stays frictional
+    sim.step(5)  # the next steps bring the shear force to the friction limit
+    c = sim.contacts()
+    assert c["kind"][0] == NO_BOND
+    assert np.linalg.norm(c["fs"][0]) == pytest.approx(mu * c["fn"][0], rel=1e-6)
+    e = sim.energy()  # the released shear energy went to friction: the ledger still closes
+    assert e["friction_dissipation"] > 0.1 * e["elastic"]
+    assert abs(e["balance_error"] - err0) < 1e-9 * (e["friction_dissipation"] + e["elastic"])
