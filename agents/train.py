@@ -29,6 +29,10 @@ Config keys (YAML mapping):
 
 * ``checkpoint_every`` (env steps, default 10000; 0: only at the end): periodic
   checkpoints, so a run that is killed or times out keeps its progress.
+* ``torch_threads`` (default 1): torch's intra-op threads (SB3). The policies here are
+  small MLPs; more threads only spin against the env and other jobs on a shared machine
+  (measured: a PPO run that does 20k steps in 7 s alone slowed to > 10 min per 20k with
+  torch's default threads at load average 10).
 
 SB3 writes ``<out>/model.zip`` and TensorBoard logs under ``<out>/tb`` (``tensorboard
 --logdir <out>/tb``), and every ``checkpoint_every`` steps
@@ -69,6 +73,7 @@ ALLOWED = (
     "algo_kwargs",
     "out",
     "checkpoint_every",
+    "torch_threads",
 )
 
 
@@ -104,6 +109,7 @@ def load_config(path: str) -> dict:
     cfg["out"] = cfg.get("out") or os.path.join("out", "train", name)
     cfg["checkpoint_every"] = check_int("checkpoint_every", cfg.get("checkpoint_every", 10_000),
                                         0)  # fmt: skip
+    cfg["torch_threads"] = check_int("torch_threads", cfg.get("torch_threads", 1), 1, 256)
     return cfg
 
 
@@ -221,12 +227,14 @@ def _write_config(cfg: dict) -> None:
 def train_sb3(cfg: dict, progress: bool = True, resume: str | None = None):
     """Stable-Baselines3: return (model, path of model.zip). ``resume``: "auto" (the newest
     checkpoint of ``out``, :func:`find_checkpoint`) or the path of a saved model."""
+    import torch
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.utils import set_random_seed
 
     from catomenv.errors import ConfigError
 
+    torch.set_num_threads(cfg.get("torch_threads", 1))
     os.makedirs(cfg["out"], exist_ok=True)
     if resume == "auto":
         resume = find_checkpoint(cfg["out"])
