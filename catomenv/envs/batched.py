@@ -159,13 +159,14 @@ class AnalyticEnvBatch:
 
     def module_info(self, e: int = 0) -> dict[str, np.ndarray]:
         """Per-module state of copy ``e`` after the last step (keys:
-        :data:`catomenv.envs.core.MODULE_INFO`; the rigid model's pushing contacts slide)."""
+        :data:`catomenv.envs.spec.MODULE_INFO`; the rigid model's pushing contacts slide)."""
         st = self.backend.state
         f = st.fmod[e].copy()
-        status = np.where((st.status[e] == STATUS_ENGAGED) & ~(f > 0.0), STATUS_IDLE,
-                          st.status[e]).astype(np.int8)  # fmt: skip
+        touching = f > 0.0
+        status = st.status[e].copy()
+        status[(status == STATUS_ENGAGED) & ~touching] = STATUS_IDLE
         return {"module_status": status, "module_contact_force": f,
-                "module_touching": f > 0.0, "module_sliding": f > 0.0,
+                "module_touching": touching, "module_sliding": touching.copy(),
                 "module_partner": st.att[e].copy()}  # fmt: skip
 
 
