@@ -76,16 +76,32 @@ class CatomVectorEnv(VectorEnv):
         self._batch.reset(mask, H0)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
-        """Reset every sub-env; ``options={"elongation": x}`` (m) starts them all there."""
+        """Reset the sub-envs; ``options={"elongation": x}`` (m) starts them all there,
+        ``options["reset_mask"]`` ((N,) bool, as Gymnasium's sync vector env) resets only
+        those. The info is the sync vector env's: ``elongation`` (m) and its ``_`` mask."""
+        N = self.num_envs
+        options = dict(options) if options else {}
+        mask = options.pop("reset_mask", None)
+        if mask is None:
+            mask = np.ones(N, dtype=np.bool_)
+        else:
+            mask = np.asarray(mask)
+            if mask.shape != (N,) or mask.dtype != np.bool_ or not mask.any():
+                raise ConfigError(f"options['reset_mask'] must be a ({N},) bool array with a "
+                                  "True entry")  # fmt: skip
         if seed is not None:
-            seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else seed
-            if len(seeds) != self.num_envs:
-                raise ConfigError(f"seed list needs {self.num_envs} entries, got {len(seeds)}")
-            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+            seeds = [seed + i for i in range(N)] if isinstance(seed, int) else list(seed)
+            if len(seeds) != N:
+                raise ConfigError(f"seed list needs {N} entries, got {len(seeds)}")
+            for e in np.flatnonzero(mask):
+                self._rngs[e] = seeding.np_random(seeds[e])[0]
             self._np_random, self._np_random_seed = seeding.np_random(seeds[0])
-        self._reset_mask(np.ones(self.num_envs, dtype=np.bool_), options)
-        self._autoreset[:] = False
-        return self._batch.obs.copy(), {}
+        # the last step's observation buffer belongs to its caller: write into a new one
+        self._batch.obs = self._batch.obs.copy()
+        self._reset_mask(mask, options or None)
+        self._autoreset[mask] = False
+        H = np.where(mask, self.backend.state.H, 0.0)
+        return self._batch.obs.copy(), {"elongation": H, "_elongation": mask.copy()}
 
     def step(self, actions):
         from .batched import actions_finite
@@ -113,28 +129,58 @@ class CatomVectorEnv(VectorEnv):
             rew[self._autoreset] = 0.0
             term[self._autoreset] = False
             trunc[self._autoreset] = False
-        info = {
-            "reward_force": np.where(self._autoreset, 0.0, res.rforce),
-            "reward_energy": np.where(self._autoreset, 0.0, res.renergy),
-            "force": res.force.copy(),
-            "torque_work": res.work.copy(),
-            "elongation": st.H.copy(),
-            "moved": res.moved.copy(),
-        }
+        info = step_info(res, st.H, self.n_active, self._autoreset)
         self._autoreset = term | trunc
         return bt.obs, rew, term, trunc, info
 
 
-def make_square_vector(num_envs: int = 1, **kwargs) -> CatomVectorEnv:
-    return CatomVectorEnv("square", num_envs, **kwargs)
+def step_info(res, H: np.ndarray, n_active: int, reset: np.ndarray) -> dict:
+    """The info of a native vector step, as Gymnasium's sync vector env batches the single
+    envs' infos (:meth:`CatomEnv.step`): every key an (N,) array with its ``_key`` mask;
+    the copies ``reset`` this step (NEXT_STEP autoreset) carry only the reset info
+    (``elongation``), their other entries are 0 / False and masked out (a key is absent
+    when no copy has it)."""
+    live = ~reset
+    z = lambda a: np.where(live, a, 0.0)  # noqa: E731
+    info = {
+        "reward_force": z(res.rforce),
+        "reward_energy": z(res.renergy),
+        "force": z(res.force),
+        "force_per_module": z(res.force / n_active),
+        "torque_work": z(res.work),
+        "elongation": H.copy(),
+        "moved": res.moved & live,
+    }
+    out = {}
+    everyone = np.ones(reset.shape[0], dtype=np.bool_)
+    for k, v in info.items():
+        m = everyone if k == "elongation" else live
+        if m.any():  # a key no copy has is absent, as in the sync vector env
+            out[k], out["_" + k] = v, m
+    return out
 
 
-def make_pump_vector(num_envs: int = 1, **kwargs) -> CatomVectorEnv:
-    return CatomVectorEnv("pump", num_envs, **kwargs)
+def make_vector(scene: str, num_envs: int = 1, **kwargs) -> VectorEnv:
+    """The native vector env of ``scene`` for the fidelity in ``kwargs``: a
+    :class:`CatomVectorEnv` (analytic, one kernel call per step) or a
+    :class:`catomenv.envs.dem_vector.DEMVectorEnv` (elastic, rigid-frames)."""
+    from .dem_vector import DEM_FIDELITIES, DEMVectorEnv
+
+    if kwargs.get("fidelity", "analytic") in DEM_FIDELITIES:
+        return DEMVectorEnv(scene, num_envs, **kwargs)
+    return CatomVectorEnv(scene, num_envs, **kwargs)
 
 
-def make_primitive_vector(num_envs: int = 1, **kwargs) -> CatomVectorEnv:
-    return CatomVectorEnv("primitive", num_envs, **kwargs)
+def make_square_vector(num_envs: int = 1, **kwargs) -> VectorEnv:
+    return make_vector("square", num_envs, **kwargs)
 
 
-__all__ = ["CatomVectorEnv", "make_square_vector", "make_pump_vector", "make_primitive_vector"]
+def make_pump_vector(num_envs: int = 1, **kwargs) -> VectorEnv:
+    return make_vector("pump", num_envs, **kwargs)
+
+
+def make_primitive_vector(num_envs: int = 1, **kwargs) -> VectorEnv:
+    return make_vector("primitive", num_envs, **kwargs)
+
+
+__all__ = ["CatomVectorEnv", "make_vector", "make_square_vector", "make_pump_vector", "make_primitive_vector"]

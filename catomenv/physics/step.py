@@ -86,7 +86,7 @@ def cohesion_pass(C, role, index, reconnect, maxidx, quat):
     rule_pass(C, role, index, reconnect, maxidx, quat)
 
 
-@njit(**EXACT)
+@njit(**EXACT, nogil=True)
 def run_steps(nsteps, B, C, P, S, R, p):
     """Run up to ``nsteps`` DEM steps of one scene; returns (steps done, status).
 
