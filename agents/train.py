@@ -22,7 +22,13 @@ Config keys (YAML mapping):
 * ``multiagent`` (default false): train one parameter-shared policy over the PettingZoo
   ``catomenv.parallel_env`` (one agent per active catom) through SuperSuit; then
   ``scene`` ("square" | "pump" | "primitive") replaces ``env_id``. PPO only.
-* ``n_envs`` (default 4): copies in an SB3 DummyVecEnv (single-agent) or SuperSuit copies.
+* ``n_envs`` (default 4): copies in the SB3 VecEnv (single-agent) or SuperSuit copies.
+* ``vec_env`` (default "native"): the single-agent SB3 VecEnv -- "native": the env's
+  native vector env (``gym.make_vec(..., vectorization_mode="vector_entry_point")``,
+  one kernel call per step at the analytic fidelity, the threaded DEM vector env at the
+  DEM ones) through :class:`catomenv.integrations.sb3.NativeVecEnv` and SB3's
+  ``VecMonitor``; "dummy": SB3's ``DummyVecEnv`` of ``gym.make`` envs (Monitor-wrapped).
+  Same seeds (copy i: seed + i) and the same numbers either way.
 * ``total_timesteps``, ``seed``, ``policy`` (default "MlpPolicy"), ``policy_kwargs``,
   ``algo_kwargs`` (passed to the SB3 constructor), ``out`` (output directory, default
   ``out/train/<config name>``).
@@ -66,6 +72,7 @@ ALLOWED = (
     "multiagent",
     "scene",
     "n_envs",
+    "vec_env",
     "total_timesteps",
     "seed",
     "policy",
@@ -100,6 +107,7 @@ def load_config(path: str) -> dict:
         raise ConfigError(f"{path}: env_id is required (or multiagent: true with scene)")
     cfg["env_kwargs"] = dict(cfg.get("env_kwargs") or {})
     cfg["n_envs"] = check_int("n_envs", cfg.get("n_envs", 4), 1, 1024)
+    cfg["vec_env"] = check_choice("vec_env", cfg.get("vec_env", "native"), ("native", "dummy"))
     cfg["total_timesteps"] = check_int("total_timesteps", cfg.get("total_timesteps", 50_000), 1)
     cfg["seed"] = check_int("seed", cfg.get("seed", 0), 0)
     cfg["policy"] = cfg.get("policy", "MlpPolicy")
@@ -130,13 +138,23 @@ def find_checkpoint(out: str) -> str | None:
     return path
 
 
-def make_single_vec_env(env_id: str, env_kwargs: dict, n_envs: int, seed: int):
-    """SB3 DummyVecEnv of ``n_envs`` ``gym.make`` envs (Monitor-wrapped), seeded seed + i."""
+def make_single_vec_env(env_id: str, env_kwargs: dict, n_envs: int, seed: int,
+                        vec_env: str = "native"):  # fmt: skip
+    """SB3 VecEnv of ``n_envs`` copies seeded seed + i: the native vector env in
+    :class:`catomenv.integrations.sb3.NativeVecEnv` and ``VecMonitor`` (``vec_env =
+    "native"``) or a DummyVecEnv of ``gym.make`` envs, Monitor-wrapped (``"dummy"``)."""
     import gymnasium as gym
     from stable_baselines3.common.monitor import Monitor
-    from stable_baselines3.common.vec_env import DummyVecEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
     import catomenv  # noqa: F401  (registers the ids)
+
+    if vec_env == "native":
+        from catomenv.integrations.sb3 import make_native_vec_env
+
+        venv = VecMonitor(make_native_vec_env(env_id, n_envs, **env_kwargs))
+        venv.seed(seed)
+        return venv
 
     def factory(i):
         def _make():
@@ -247,7 +265,8 @@ def train_sb3(cfg: dict, progress: bool = True, resume: str | None = None):
     if cfg["multiagent"]:
         venv = make_parallel_vec_env(cfg["scene"], cfg["env_kwargs"], cfg["n_envs"], cfg["seed"])
     else:
-        venv = make_single_vec_env(cfg["env_id"], cfg["env_kwargs"], cfg["n_envs"], cfg["seed"])
+        venv = make_single_vec_env(cfg["env_id"], cfg["env_kwargs"], cfg["n_envs"], cfg["seed"],
+                                   cfg.get("vec_env", "native"))  # fmt: skip
     algo = {"ppo": PPO, "sac": SAC}[cfg["algo"]]
     if resume is None:
         model = algo(

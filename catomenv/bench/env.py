@@ -8,7 +8,12 @@ loaded from Numba's cache) before timing. DEM fidelities (elastic, rigid-frames)
 row per time mode: ``quasi_static`` (one loading increment of Sec. 4.1 per step, the
 fixed-schedule action, which keeps the structure loaded as in the paper's measurement)
 and ``dynamic`` (``control_interval`` DEM steps per env step, random actions), timed over
-``--dem-steps`` steps. Writes ``<out>/bench_env.json``.
+``--dem-steps`` steps; their vector column is the DEM native vector env
+(:class:`catomenv.envs.dem_vector.DEMVectorEnv`) with ``--dem-num-envs`` copies on
+``--dem-threads`` threads (default: the CPU count), timed over ``--dem-vec-steps``
+vector steps right after the single env, and ``ratio`` = vector / single. The load
+average of the machine at the start of each row is recorded (shared machine: compare rows
+of one run). Writes ``<out>/bench_env.json``.
 """
 
 from __future__ import annotations
@@ -40,6 +45,10 @@ def add_arguments(p):
     p.add_argument("--num-envs", type=int, default=1024, help="copies in the vector env")
     p.add_argument("--dem-steps", type=int, default=40, help="env steps to time per DEM row")
     p.add_argument("--dem-modes", default="quasi_static,dynamic", help="DEM time modes")
+    p.add_argument("--dem-num-envs", type=int, default=64, help="copies in the DEM vector env")
+    p.add_argument("--dem-vec-steps", type=int, default=3, help="DEM vector steps to time")
+    p.add_argument("--dem-threads", type=int, default=None,
+                   help="threads of the DEM vector env (default: CPU count)")
     p.add_argument("--out", default="out/bench", help="output directory")
 
 
@@ -67,14 +76,16 @@ def _single(env_id, kw, steps, warmup=50, fixed=False):
     return steps / dt
 
 
-def _vector(env_id, kw, n_envs, steps):
+def _vector(env_id, kw, n_envs, steps, fixed=False, warmup=3):
     import gymnasium as gym
 
     venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point", **kw)
     rng = np.random.default_rng(0)
     acts = rng.uniform(-1, 1, size=(8,) + venv.action_space.shape).astype(np.float32)
+    if fixed:
+        acts[:] = 1.0  # the paper's fixed schedule
     venv.reset(seed=0)
-    for j in range(3):
+    for j in range(warmup):
         venv.step(acts[j])
     t0 = time.perf_counter()
     for j in range(steps):
@@ -104,6 +115,7 @@ def run(args) -> dict:
                     "single_steps_per_s": None,
                     "vector_steps_per_s": None,
                     "num_envs": args.num_envs,
+                    "load_avg": os.getloadavg()[0],
                     "note": "",
                 }
                 try:
@@ -118,20 +130,31 @@ def run(args) -> dict:
                         row["single_steps_per_s"] = _single(
                             env_id, kwf, args.dem_steps, warmup=2, fixed=mode == "quasi_static"
                         )
-                        row["note"] = "no native vector env for this fidelity"
+                        row["num_envs"] = args.dem_num_envs
+                        vkw = kwf if args.dem_threads is None else dict(kwf,
+                                                                        threads=args.dem_threads)
+                        row["vector_steps_per_s"] = _vector(
+                            env_id, vkw, args.dem_num_envs, args.dem_vec_steps,
+                            fixed=mode == "quasi_static", warmup=1,
+                        )  # fmt: skip
+                        row["note"] = "DEMVectorEnv"
                         if mode == "dynamic":
                             row["note"] += "; 1000 DEM steps per env step"
                 except ConfigError as exc:
                     row["note"] = str(exc)
                 rows.append(row)
-    head = f"{'scene':12s} {'fidelity':12s} {'time_mode':12s} {'single/s':>12s} {'vector/s':>14s}"
+    head = (f"{'scene':12s} {'fidelity':12s} {'time_mode':12s} {'single/s':>12s} "
+            f"{'vector/s':>14s} {'copies':>7s} {'ratio':>7s} {'load':>5s}")  # fmt: skip
     print(head + "  note")
     for r in rows:
-        s = "-" if r["single_steps_per_s"] is None else f"{r['single_steps_per_s']:12.1f}"
-        v = "-" if r["vector_steps_per_s"] is None else f"{r['vector_steps_per_s']:14.0f}"
+        one, vec = r["single_steps_per_s"], r["vector_steps_per_s"]
+        r["ratio"] = vec / one if one and vec else None
+        s = "-" if one is None else f"{one:12.1f}"
+        v = "-" if vec is None else f"{vec:14.1f}"
+        q = "-" if r["ratio"] is None else f"{r['ratio']:7.2f}"
         print(
-            f"{r['scene']:12s} {r['fidelity']:12s} {r['time_mode']:12s} {s:>12s} {v:>14s}  "
-            f"{r['note']}"
+            f"{r['scene']:12s} {r['fidelity']:12s} {r['time_mode']:12s} {s:>12s} {v:>14s} "
+            f"{r['num_envs']:7d} {q:>7s} {r['load_avg']:5.1f}  {r['note']}"
         )
     os.makedirs(args.out, exist_ok=True)
     path = os.path.join(args.out, "bench_env.json")

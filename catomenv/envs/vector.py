@@ -8,7 +8,10 @@ depend on it). Each step returns a fresh observation array (no copy). Semantics 
 ``num_envs`` single envs made with the same kwargs, sub-env ``i`` seeded with
 ``seed + i``; autoreset is Gymnasium's default NEXT_STEP (the step after an episode ends
 resets that sub-env, ignoring its action, and returns its reset observation with reward 0).
-Only fidelities with a batched kernel (``analytic``) are supported.
+This class serves the fidelity with a batched kernel (``analytic``); the DEM fidelities'
+native vector env is :class:`catomenv.envs.dem_vector.DEMVectorEnv` (:func:`make_vector`
+picks by ``fidelity``). The info is the one Gymnasium's sync vector env builds from the
+single envs' infos (:func:`step_info`).
 """
 
 from __future__ import annotations
@@ -25,7 +28,11 @@ from .spec import EnvOptions
 
 
 class CatomVectorEnv(VectorEnv):
-    """``num_envs`` copies of one scene stepped together (see module docstring)."""
+    """``num_envs`` copies of one scene stepped together (see module docstring).
+
+    ``n_chunks``: chunks of copies on Numba's threads (None: Numba's thread count from
+    :data:`catomenv.fidelity.analytic_backend.PARALLEL_MIN_ENVS` copies on, else 1 =
+    serial; the numbers do not depend on it)."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
@@ -44,6 +51,8 @@ class CatomVectorEnv(VectorEnv):
         self.num_envs = check_int("num_envs", num_envs, 1, 1 << 22)
         if max_episode_steps is not None:
             kwargs = {**kwargs, "max_steps": max_episode_steps}
+        kwargs = dict(kwargs)
+        n_chunks = kwargs.pop("n_chunks", None)
         o, scene_kw = EnvOptions.from_kwargs(kwargs)
         batched = batched_step_class(o.fidelity)
         if batched is None:
@@ -53,7 +62,7 @@ class CatomVectorEnv(VectorEnv):
             )
         if o.action_format != "box":
             raise ConfigError("the native vector env supports action_format='box' only")
-        b = make_backend(scene, o.fidelity, n_envs=self.num_envs, **scene_kw)
+        b = make_backend(scene, o.fidelity, n_envs=self.num_envs, n_chunks=n_chunks, **scene_kw)
         self.opts = o = o.resolve(b)
         self.backend = b
         self._batch = batched(b, o)
@@ -183,4 +192,11 @@ def make_primitive_vector(num_envs: int = 1, **kwargs) -> VectorEnv:
     return make_vector("primitive", num_envs, **kwargs)
 
 
-__all__ = ["CatomVectorEnv", "make_vector", "make_square_vector", "make_pump_vector", "make_primitive_vector"]
+__all__ = [
+    "CatomVectorEnv",
+    "make_vector",
+    "step_info",
+    "make_square_vector",
+    "make_pump_vector",
+    "make_primitive_vector",
+]

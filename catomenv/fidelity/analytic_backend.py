@@ -141,8 +141,18 @@ def phases(p, alpha, status, out):
         out[i] = phase(p, alpha[i], status[i])
 
 
-#: below this many copies the env step stays serial (thread start-up would cost more)
-PARALLEL_MIN_ENVS = 256
+def _parallel_min_envs() -> int:
+    import os
+
+    v = os.environ.get("CATOMENV_PARALLEL_MIN_ENVS")
+    return 256 if v is None else check_int("CATOMENV_PARALLEL_MIN_ENVS", int(v), 1)
+
+
+#: below this many copies the env step stays serial (thread start-up would cost more);
+#: the environment variable ``CATOMENV_PARALLEL_MIN_ENVS`` sets it (read at import), the
+#: vector env's ``n_chunks`` kwarg overrides it per env (1: serial). Measured on this
+#: 2-core machine (README, speed): see ``catomenv bench env --chunks``
+PARALLEL_MIN_ENVS = _parallel_min_envs()
 
 
 def parallel_chunks(n_envs: int) -> int:
