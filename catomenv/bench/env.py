@@ -10,8 +10,10 @@ fixed-schedule action, which keeps the structure loaded as in the paper's measur
 and ``dynamic`` (``control_interval`` DEM steps per env step, random actions), timed over
 ``--dem-steps`` steps; their vector column is the DEM native vector env
 (:class:`catomenv.envs.dem_vector.DEMVectorEnv`) with ``--dem-num-envs`` copies on
-``--dem-threads`` threads (default: the CPU count), timed over ``--dem-vec-steps``
-vector steps right after the single env, and ``ratio`` = vector / single. The load
+``--dem-threads`` threads (default: the CPU count), over the same env steps (steps 2 ..
+``--dem-vec-steps`` + 1 of an episode, same actions) as the single env, which is timed
+before and after it (``--dem-steps`` steps each, over as many episodes); ``ratio`` =
+vector / mean single. The load
 average of the machine at the start of each row is recorded (shared machine: compare rows
 of one run). Writes ``<out>/bench_env.json``.
 """
@@ -95,6 +97,45 @@ def _vector(env_id, kw, n_envs, steps, fixed=False, warmup=3):
     return n_envs * steps / dt
 
 
+def _dem_pair(env_id, kw, n_envs, steps, reps, fixed, threads=None):
+    """Single env and DEM vector env over the same env steps: steps 2 .. steps + 1 of an
+    episode from the reset, the same action sequence (the fixed schedule, or random),
+    single env over ``reps`` episodes before and after the vector env. Returns
+    (single steps/s before, vector aggregate steps/s, single steps/s after)."""
+    import gymnasium as gym
+
+    rng = np.random.default_rng(0)
+    env = gym.make(env_id, **kw)
+    acts = rng.uniform(-1, 1, size=(steps + 1,) + env.action_space.shape).astype(np.float32)
+    if fixed:
+        acts[:] = 1.0  # the paper's fixed schedule
+
+    def single():
+        total = 0.0
+        for _ in range(reps):
+            env.reset(seed=0)
+            env.step(acts[0])
+            t0 = time.perf_counter()
+            for j in range(1, steps + 1):
+                env.step(acts[j])
+            total += time.perf_counter() - t0
+        return reps * steps / total
+
+    s0 = single()
+    vkw = kw if threads is None else dict(kw, threads=threads)
+    venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point", **vkw)
+    venv.reset(seed=0)
+    venv.step(np.repeat(acts[:1], n_envs, axis=0))
+    t0 = time.perf_counter()
+    for j in range(1, steps + 1):
+        venv.step(np.repeat(acts[j : j + 1], n_envs, axis=0))
+    v = n_envs * steps / (time.perf_counter() - t0)
+    venv.close()
+    s1 = single()
+    env.close()
+    return s0, v, s1
+
+
 def run(args) -> dict:
     import catomenv  # noqa: F401  (registers the ids)
 
@@ -127,17 +168,16 @@ def run(args) -> dict:
                         )
                     else:
                         kwf = dict(kw, fidelity=fid, time_mode=mode)
-                        row["single_steps_per_s"] = _single(
-                            env_id, kwf, args.dem_steps, warmup=2, fixed=mode == "quasi_static"
-                        )
+                        reps = max(1, args.dem_steps // args.dem_vec_steps)
+                        s0, v, s1 = _dem_pair(env_id, kwf, args.dem_num_envs,
+                                              args.dem_vec_steps, reps, mode == "quasi_static",
+                                              args.dem_threads)  # fmt: skip
                         row["num_envs"] = args.dem_num_envs
-                        vkw = kwf if args.dem_threads is None else dict(kwf,
-                                                                        threads=args.dem_threads)
-                        row["vector_steps_per_s"] = _vector(
-                            env_id, vkw, args.dem_num_envs, args.dem_vec_steps,
-                            fixed=mode == "quasi_static", warmup=1,
-                        )  # fmt: skip
-                        row["note"] = "DEMVectorEnv"
+                        row["single_steps_per_s"] = 0.5 * (s0 + s1)
+                        row["single_before_after"] = [s0, s1]
+                        row["vector_steps_per_s"] = v
+                        row["threads"] = args.dem_threads
+                        row["note"] = f"DEMVectorEnv; single {s0:.1f} before, {s1:.1f} after"
                         if mode == "dynamic":
                             row["note"] += "; 1000 DEM steps per env step"
                 except ConfigError as exc:

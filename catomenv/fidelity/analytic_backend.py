@@ -145,13 +145,15 @@ def _parallel_min_envs() -> int:
     import os
 
     v = os.environ.get("CATOMENV_PARALLEL_MIN_ENVS")
-    return 256 if v is None else check_int("CATOMENV_PARALLEL_MIN_ENVS", int(v), 1)
+    return 4096 if v is None else check_int("CATOMENV_PARALLEL_MIN_ENVS", int(v), 1)
 
 
-#: below this many copies the env step stays serial (thread start-up would cost more);
-#: the environment variable ``CATOMENV_PARALLEL_MIN_ENVS`` sets it (read at import), the
-#: vector env's ``n_chunks`` kwarg overrides it per env (1: serial). Measured on this
-#: 2-core machine (README, speed): see ``catomenv bench env --chunks``
+#: below this many copies the env step stays serial; the environment variable
+#: ``CATOMENV_PARALLEL_MIN_ENVS`` sets it (read at import), the vector env's ``n_chunks``
+#: kwarg overrides it per env (1: serial). Default 4096, measured on this shared 2-core
+#: machine at load 5-6 (pump Nz = 10, square 8x2; 2 chunks / 1 chunk, median of 5
+#: interleaved rounds): 0.79 at 256 copies, 0.86-0.89 at 1024, 0.99 at 4096 -- Numba's
+#: threads pay only when a core is free (the previous default, 256, cost 10-20 %)
 PARALLEL_MIN_ENVS = _parallel_min_envs()
 
 
