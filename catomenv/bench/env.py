@@ -85,7 +85,7 @@ def _vector(env_id, kw, n_envs, steps, fixed=False, warmup=3):
     rng = np.random.default_rng(0)
     acts = rng.uniform(-1, 1, size=(8,) + venv.action_space.shape).astype(np.float32)
     if fixed:
-        acts[:] = 1.0  # the paper's fixed schedule
+        acts[:] = 0.0  # the paper's fixed schedule (the zero action)
     venv.reset(seed=0)
     for j in range(warmup):
         venv.step(acts[j])
@@ -108,7 +108,7 @@ def _dem_pair(env_id, kw, n_envs, steps, reps, fixed, threads=None):
     env = gym.make(env_id, **kw)
     acts = rng.uniform(-1, 1, size=(steps + 1,) + env.action_space.shape).astype(np.float32)
     if fixed:
-        acts[:] = 1.0  # the paper's fixed schedule
+        acts[:] = 0.0  # the paper's fixed schedule (the zero action)
 
     def single():
         total = 0.0

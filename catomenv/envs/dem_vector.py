@@ -206,10 +206,10 @@ class DEMVectorEnv(VectorEnv):
                 self._batch_infos())  # fmt: skip
 
     def close_extras(self, **kwargs) -> None:
-        if self._pool is not None:
+        if getattr(self, "_pool", None) is not None:  # (also after a failed __init__)
             self._pool.shutdown()
             self._pool = None
-        for env in self.envs:
+        for env in getattr(self, "envs", ()):
             env.close()
 
 

@@ -138,27 +138,41 @@ class CatomVectorEnv(VectorEnv):
             rew[self._autoreset] = 0.0
             term[self._autoreset] = False
             trunc[self._autoreset] = False
-        info = step_info(res, st.H, self.n_active, self._autoreset)
+        info = step_info(res, st, self.n_active, self._autoreset)
         self._autoreset = term | trunc
         return bt.obs, rew, term, trunc, info
 
 
-def step_info(res, H: np.ndarray, n_active: int, reset: np.ndarray) -> dict:
+def step_info(res, st, n_active: int, reset: np.ndarray) -> dict:
     """The info of a native vector step, as Gymnasium's sync vector env batches the single
-    envs' infos (:meth:`CatomEnv.step`): every key an (N,) array with its ``_key`` mask;
-    the copies ``reset`` this step (NEXT_STEP autoreset) carry only the reset info
-    (``elongation``), their other entries are 0 / False and masked out (a key is absent
-    when no copy has it)."""
+    envs' infos (:meth:`CatomEnv.step`): every key an (N,) array (the per-module keys of
+    :data:`catomenv.envs.spec.MODULE_INFO` (N, n)) with its ``_key`` mask; the copies
+    ``reset`` this step (NEXT_STEP autoreset) carry only the reset info (``elongation``),
+    their other entries are 0 / False / None and masked out (a key is absent when no copy
+    has it). ``st``: the backend's :class:`CopyState` after the step and the resets."""
+    from ..fidelity.base import STATUS_ENGAGED, STATUS_IDLE
+    from .spec import END_CAUSES
+
     live = ~reset
     z = lambda a: np.where(live, a, 0.0)  # noqa: E731
+    rows = live[:, None]
+    f = np.where(rows, st.fmod, 0.0)
+    status = np.where((st.status == STATUS_ENGAGED) & ~(st.fmod > 0.0), STATUS_IDLE, st.status)
     info = {
         "reward_force": z(res.rforce),
         "reward_energy": z(res.renergy),
         "force": z(res.force),
         "force_per_module": z(res.force / n_active),
         "torque_work": z(res.work),
-        "elongation": H.copy(),
+        "elongation": st.H.copy(),
         "moved": res.moved & live,
+        "jammed": res.jammed & live,
+        "wedged": res.wedged & live,
+        "module_status": np.where(rows, status, 0).astype(np.int8),
+        "module_contact_force": f,
+        "module_touching": f > 0.0,
+        "module_sliding": f > 0.0,
+        "module_partner": np.where(rows, st.att, 0).astype(np.int64),
     }
     out = {}
     everyone = np.ones(reset.shape[0], dtype=np.bool_)
@@ -166,6 +180,12 @@ def step_info(res, H: np.ndarray, n_active: int, reset: np.ndarray) -> dict:
         m = everyone if k == "elongation" else live
         if m.any():  # a key no copy has is absent, as in the sync vector env
             out[k], out["_" + k] = v, m
+    ended = live & (res.term | res.trunc)
+    if ended.any():
+        causes = np.full(reset.shape[0], None, dtype=object)
+        for e in np.flatnonzero(ended):
+            causes[e] = END_CAUSES[int(res.cause[e])]
+        out["episode_end"], out["_episode_end"] = causes, ended
     return out
 
 

@@ -38,7 +38,7 @@ def run_both(env_id, kw, N, steps, seed, rng, native_kw=None, mode=None):
     for _ in range(steps):
         a = rng.uniform(-1, 1, nat.action_space.shape).astype(np.float32)
         if mode == "fixed":
-            a[:] = 1.0
+            a[:] = 0.0  # the paper's rule
         out_n, out_s = nat.step(a), syn.step(a)
         for x, y in zip(out_n[:4], out_s[:4]):
             np.testing.assert_array_equal(x, y)
@@ -59,7 +59,7 @@ def test_dem_vector_env_equals_sync_vector_env(fidelity, time_mode, threads):
     if time_mode == "dynamic":
         kw["control_interval"] = 300
     rng = np.random.default_rng(1)
-    nat, n_done = run_both("catomenv/PumpActuator-v0", kw, 3, 7, 5, rng, {"threads": threads},
+    nat, n_done = run_both("catomenv/PumpActuator-v1", kw, 3, 7, 5, rng, {"threads": threads},
                            "fixed" if time_mode == "quasi_static" else None)  # fmt: skip
     assert isinstance(nat.unwrapped, DEMVectorEnv)
     assert nat.unwrapped.threads == threads
@@ -68,7 +68,7 @@ def test_dem_vector_env_equals_sync_vector_env(fidelity, time_mode, threads):
 
 def test_dem_vector_env_square_random_start_and_reset_mask():
     kw = dict(Nz=4, Nx=1, fidelity="rigid-frames", random_start=True, max_steps=2)
-    env_id = "catomenv/SquareActuator-v0"
+    env_id = "catomenv/SquareActuator-v1"
     nat = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point", **kw)
     syn = gym.make_vec(env_id, num_envs=2, vectorization_mode="sync", **kw)
     np.testing.assert_array_equal(nat.reset(seed=3)[0], syn.reset(seed=3)[0])
@@ -84,8 +84,8 @@ def test_dem_vector_env_square_random_start_and_reset_mask():
         np.testing.assert_array_equal(x, y)
 
 
-@pytest.mark.parametrize("env_id,kw", [("catomenv/PumpActuator-v0", {"Nz": 4}),
-                                       ("catomenv/SquareActuator-v0", {"Nz": 4, "Nx": 1})])
+@pytest.mark.parametrize("env_id,kw", [("catomenv/PumpActuator-v1", {"Nz": 4}),
+                                       ("catomenv/SquareActuator-v1", {"Nz": 4, "Nx": 1})])
 def test_analytic_vector_env_info_equals_sync_vector_env(env_id, kw):
     kw = dict(kw, max_steps=5, random_start=True, w_energy=0.2)
     nat, n_done = run_both(env_id, kw, 4, 23, 7, np.random.default_rng(2))

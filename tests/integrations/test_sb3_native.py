@@ -26,9 +26,9 @@ def _episode(info: dict) -> dict:
 
 
 @pytest.mark.parametrize("env_id,kw,steps", [
-    ("catomenv/PumpActuator-v0", {"Nz": 4, "max_steps": 6, "random_start": True}, 30),
-    ("catomenv/SquareActuator-v0", {"Nz": 4, "Nx": 1, "task": "lift", "max_steps": 9}, 30),
-    ("catomenv/PumpActuator-v0", {"Nz": 2, "fidelity": "rigid-frames", "max_steps": 2}, 5),
+    ("catomenv/PumpActuator-v1", {"Nz": 4, "max_steps": 6, "random_start": True}, 30),
+    ("catomenv/SquareActuator-v1", {"Nz": 4, "Nx": 1, "task": "lift", "max_steps": 9}, 30),
+    ("catomenv/PumpActuator-v1", {"Nz": 2, "fidelity": "rigid-frames", "max_steps": 2}, 5),
 ])  # fmt: skip
 def test_native_vec_env_equals_dummy_vec_env(env_id, kw, steps):
     N = 3
@@ -40,7 +40,7 @@ def test_native_vec_env_equals_dummy_vec_env(env_id, kw, steps):
     n_done = 0
     for _ in range(steps):
         a = rng.uniform(-1, 1, (N,) + nat.action_space.shape).astype(np.float32)
-        a[:, 1::2] = 1.0
+        a[:, 1::2] = 0.0  # the index rule
         on, rn, dn, inn = nat.step(a)
         od, rd, dd, ind = dum.step(a)
         np.testing.assert_array_equal(on, od)
@@ -71,7 +71,7 @@ def test_split_infos_uses_the_masks():
 def test_ppo_trains_on_the_native_vector_env(tmp_path):
     from stable_baselines3 import PPO
 
-    venv = make_single_vec_env("catomenv/PumpActuator-v0", {"Nz": 4, "max_steps": 8}, 16, seed=0)
+    venv = make_single_vec_env("catomenv/PumpActuator-v1", {"Nz": 4, "max_steps": 8}, 16, seed=0)
     model = PPO("MlpPolicy", venv, n_steps=16, batch_size=64, n_epochs=1, seed=0, verbose=0)
     model.learn(total_timesteps=512)
     assert model.num_timesteps >= 512
@@ -81,8 +81,8 @@ def test_ppo_trains_on_the_native_vector_env(tmp_path):
 
 def test_native_vector_env_accepts_n_chunks():
     kw = dict(num_envs=8, vectorization_mode="vector_entry_point", Nz=4)
-    v = gym.make_vec("catomenv/PumpActuator-v0", n_chunks=2, **kw)
-    s = gym.make_vec("catomenv/PumpActuator-v0", n_chunks=1, **kw)
+    v = gym.make_vec("catomenv/PumpActuator-v1", n_chunks=2, **kw)
+    s = gym.make_vec("catomenv/PumpActuator-v1", n_chunks=1, **kw)
     assert v.unwrapped.backend.n_chunks == 2 and s.unwrapped.backend.n_chunks == 1
     v.reset(seed=1)
     s.reset(seed=1)
