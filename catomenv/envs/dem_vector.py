@@ -19,9 +19,9 @@ Python threads; the DEM step loop (:func:`catomenv.physics.step.run_steps`) rele
 GIL, the driver's Python bookkeeping between its calls does not. Measured (README,
 ``catomenv bench env``): ``run_steps`` is 60-85 % of a DEM env step (pump Nz = 4, square
 4x1), which bounds the gain of two threads on two cores below 2x, and to nothing on a
-machine whose cores are busy. ``threads`` (default :data:`DEM_VECTOR_THREADS`, the
-environment variable ``CATOMENV_DEM_THREADS`` or the CPU count, at most ``num_envs``; 1:
-every copy in the caller's thread) does not change any number.
+machine whose cores are busy. ``threads`` (default :func:`default_threads`: the
+environment variable ``CATOMENV_DEM_THREADS`` or Numba's thread count, at most
+``num_envs``; 1: every copy in the caller's thread) does not change any number.
 
 What is not batched: the copies are not stepped in one kernel call (the loading program
 of :class:`catomenv.measure.quasistatic.QuasiStaticDriver` runs per copy in Python; a
@@ -46,19 +46,15 @@ DEM_FIDELITIES = ("elastic", "rigid-frames")
 
 
 def default_threads() -> int:
-    """Threads of a DEM vector env: ``CATOMENV_DEM_THREADS`` if set (>= 1), else the
-    number of CPUs this process may run on."""
+    """Threads of a DEM vector env made now: ``CATOMENV_DEM_THREADS`` if set (>= 1), else
+    Numba's thread count (``numba.get_num_threads()``: the CPU count, ``NUMBA_NUM_THREADS``
+    or what ``numba.set_num_threads`` set, e.g. the RLlib recipe's per-runner limit)."""
     v = os.environ.get("CATOMENV_DEM_THREADS")
     if v is not None:
         return check_int("CATOMENV_DEM_THREADS", int(v), 1, 1024)
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)
+    import numba
 
-
-#: the default ``threads`` of a DEM vector env (see :func:`default_threads`)
-DEM_VECTOR_THREADS = default_threads()
+    return max(1, int(numba.get_num_threads()))
 
 
 def _env_class(scene: str):
@@ -73,7 +69,7 @@ def _env_class(scene: str):
 class DEMVectorEnv(VectorEnv):
     """``num_envs`` copies of one DEM scene env stepped together (see module docstring).
 
-    ``threads``: Python threads the copies are split over (None: :data:`DEM_VECTOR_THREADS`,
+    ``threads``: Python threads the copies are split over (None: :func:`default_threads`,
     at most ``num_envs``; 1: serial); the results do not depend on it. Every other kwarg is
     the single env's (``fidelity`` must be "elastic" or "rigid-frames"). The copies are
     :attr:`envs` (unwrapped :class:`~catomenv.envs.core.CatomEnv`).
@@ -94,7 +90,7 @@ class DEMVectorEnv(VectorEnv):
             raise ConfigError("the native vector env supports action_format='box' only")
         if max_episode_steps is not None:
             kwargs = {**kwargs, "max_steps": max_episode_steps}
-        t = DEM_VECTOR_THREADS if threads is None else check_int("threads", threads, 1, 1024)
+        t = default_threads() if threads is None else check_int("threads", threads, 1, 1024)
         self.threads = min(t, self.num_envs)
         first = _env_class(scene)(**kwargs)
         # the template is built and relaxed once; the copies share none of its arrays
@@ -213,4 +209,4 @@ class DEMVectorEnv(VectorEnv):
             env.close()
 
 
-__all__ = ["DEMVectorEnv", "DEM_FIDELITIES", "DEM_VECTOR_THREADS", "default_threads"]
+__all__ = ["DEMVectorEnv", "DEM_FIDELITIES", "default_threads"]

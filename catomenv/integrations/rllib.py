@@ -5,8 +5,9 @@ What plain RLlib gets wrong on these envs, and what this module does about it:
 * **Vectorisation.** RLlib asks its env creator for ``num_envs`` copies at once when
   ``gym_env_vectorize_mode="vector_entry_point"``; :func:`make_env` then returns the
   native vector env (all copies in one Numba call; 12.9k env steps/s per runner with 64
-  copies here, against ~1e3 through Gymnasium's sync vectorisation), and Gymnasium's sync
-  vector env for fidelities that have no native one.
+  copies here, against ~1e3 through Gymnasium's sync vectorisation; at the DEM fidelities
+  :class:`catomenv.envs.dem_vector.DEMVectorEnv`, threads limited as Numba's below), and
+  Gymnasium's sync vector env for a fidelity without a native one.
 * **Seeds.** RLlib seeds env runner ``w`` with ``seed + w`` and a vector env seeds copy
   ``i`` with ``seed + i``, so runners share seeds. Here copy ``i`` of runner ``w`` is
   seeded ``seed + w * num_envs_per_env_runner + i`` (single- and multi-agent), so no two

@@ -47,10 +47,12 @@ def test_vector_creator_returns_the_native_env_seeded_without_overlap():
     assert not np.array_equal(seen[0][1:], seen[1][:-1])
 
 
-def test_vector_creator_falls_back_to_sync_for_dem_fidelities():
+def test_vector_creator_gives_the_dem_native_vector_env():
+    from catomenv.envs.dem_vector import DEMVectorEnv
+
     venv = cr.make_env({"env_id": "catomenv/PrimitiveMI-v1", "num_envs": 2, "seed": 0,
                         "env_kwargs": {"fidelity": "rigid-frames"}})  # fmt: skip
-    assert isinstance(venv.unwrapped, gym.vector.SyncVectorEnv) and venv.num_envs == 2
+    assert isinstance(venv.unwrapped, DEMVectorEnv) and venv.num_envs == 2
     venv.close()
 
 
