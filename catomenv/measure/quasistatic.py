@@ -60,6 +60,7 @@ from ..errors import ConfigError
 from ..physics import RECONNECT_RELEASE, WEAK, DEMParams, Simulation
 from ..physics.observe import any_within
 from ..scenes.scene import Scene
+from ._deactivation import deactivation_candidates
 
 
 @dataclass(frozen=True)
@@ -309,17 +310,27 @@ class QuasiStaticDriver:
         if not any_within(self.sim.bodies.pos, sc.active_ids, sc.line_end[:, 0], self.released,
                           2.2 * sc.r * 1.2):  # fmt: skip
             return 0
-        c = self.sim.contacts()
-        alpha, partner = self.rolling_angles(c)
-        at_end = (partner[:, None] == sc.line_end).any(axis=1) & (partner >= 0)
-        # touching another active module (3-D only: two modules rolling round the same
-        # corner module meet at alpha = 45 deg, four round a module of the central line)
-        ka, kb = self._act_of[c["i"]], self._act_of[c["j"]]
-        both = (ka >= 0) & (kb >= 0) & (c["fn"] > 0.0)
-        touch = np.zeros(sc.n_active, dtype=bool)
-        touch[ka[both]] = True
-        touch[kb[both]] = True
-        new = at_end & ~self.released & ((alpha >= sc.alpha_align - self.align_margin) | touch)
+        # at the end of the line (first weak partner in line_end) and aligned (rolling
+        # angle of Eq. (17) >= alpha_align - margin) or touching another active module
+        # (3-D only: two modules rolling round the same corner module meet at alpha = 45
+        # deg, four round a module of the central line): one kernel call on the contact
+        # rows (measure/_deactivation.py; the rolling_angles numbers)
+        if getattr(self, "_deact", None) is None:
+            n = sc.n_active
+            c64 = np.ascontiguousarray
+            self._deact = (c64(sc.active_ids, dtype=np.int64), c64(sc.roll_radial, dtype=float),
+                           c64(sc.rolling_direction, dtype=float),
+                           c64(sc.line_end, dtype=np.int64), np.zeros((n, 3)), np.zeros(n),
+                           np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.bool_),
+                           np.zeros(n, dtype=np.bool_))  # fmt: skip
+        ids_a, rr, rd, le, acc, cnt, first, touch, new = self._deact
+        C = self.sim._C
+        self.sim._coerce_writable()
+        deactivation_candidates(C.n, C.ids, C.meta, C.state, self.sim.bodies.pos, self._act_of,
+                                ids_a, rr, rd, le, self.released,
+                                sc.alpha_align - self.align_margin, acc, cnt, first, touch,
+                                new)  # fmt: skip
+        new = new.copy()
         if new.any():
             self.released |= new
             ids = sc.active_ids[new]

@@ -1,0 +1,85 @@
+"""The deactivation test of :meth:`QuasiStaticDriver.check_deactivation` in one Numba call.
+
+The driver checks every ``check_every`` steps (and every chunk of the smooth final
+approach) whether a module at the end of its rolling line has aligned (Sec. 3.1.1, Fig.
+4(e)). Where a module's line end is the next module it rolls onto (the env's M-I scene,
+``column_above = 1``) the distance pre-check always passes, and the NumPy version of the
+test (``Simulation.contacts()``, the rolling angles of Eq. (17) with ``np.add.at``, the
+touching pairs) cost ~0.3 ms per call: 58 % of a quasi-static M-I env step, 86 calls per
+step. This kernel reads the contact rows directly, with the sums in the NumPy version's
+order (module as body i over the live weak rows, then as body j), and returns the same
+modules.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..physics._jit import EXACT
+from ..physics.layout import F_LIVE, ID_I, ID_J, M_FLAGS, M_KIND, ST_FN
+from ..physics.state import WEAK
+
+_WEAK = int(WEAK)
+
+
+@njit(**EXACT)
+def deactivation_candidates(n_rows, ids, meta, state, pos, act_of, active_ids, roll_radial,
+                            rolling_direction, line_end, released, alpha_min, acc, cnt,
+                            first, touch, new):  # fmt: skip
+    """Modules to deactivate now: ``new[a]`` True for module a not yet ``released`` whose
+    first weak partner (the last one in row order, as ``rolling_angles``) is in its
+    ``line_end`` row and whose rolling angle (rad, Eq. (17), about the mean position of
+    its weak partners) is >= ``alpha_min`` or that touches another active module (fn >
+    0). ``acc`` (n, 3), ``cnt``, ``first``, ``touch`` (n,) are scratch. Returns how many."""
+    n = active_ids.shape[0]
+    for a in range(n):
+        acc[a, 0] = 0.0
+        acc[a, 1] = 0.0
+        acc[a, 2] = 0.0
+        cnt[a] = 0.0
+        first[a] = -1
+        touch[a] = False
+        new[a] = False
+    for side in range(2):
+        for k in range(n_rows):
+            if (meta[k, M_FLAGS] & F_LIVE) == 0 or meta[k, M_KIND] != _WEAK:
+                continue
+            i = ids[k, ID_I] if side == 0 else ids[k, ID_J]
+            j = ids[k, ID_J] if side == 0 else ids[k, ID_I]
+            a = act_of[i]
+            if a >= 0:
+                acc[a, 0] += pos[j, 0]
+                acc[a, 1] += pos[j, 1]
+                acc[a, 2] += pos[j, 2]
+                cnt[a] += 1.0
+                first[a] = j
+    for k in range(n_rows):
+        if (meta[k, M_FLAGS] & F_LIVE) == 0 or not state[k, ST_FN] > 0.0:
+            continue
+        ka = act_of[ids[k, ID_I]]
+        kb = act_of[ids[k, ID_J]]
+        if ka >= 0 and kb >= 0:
+            touch[ka] = True
+            touch[kb] = True
+    count = 0
+    for a in range(n):
+        p = first[a]
+        if released[a] or p < 0:
+            continue
+        at_end = False
+        for c in range(line_end.shape[1]):
+            at_end = at_end or line_end[a, c] == p
+        if not at_end:
+            continue
+        q = active_ids[a]
+        d0 = pos[q, 0] - acc[a, 0] / cnt[a]
+        d1 = pos[q, 1] - acc[a, 1] / cnt[a]
+        d2 = pos[q, 2] - acc[a, 2] / cnt[a]
+        x = d0 * roll_radial[a, 0] + d1 * roll_radial[a, 1] + d2 * roll_radial[a, 2]
+        alpha = math.atan2(rolling_direction[a] * d2, x)
+        if alpha >= alpha_min or touch[a]:
+            new[a] = True
+            count += 1
+    return count
