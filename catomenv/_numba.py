@@ -40,6 +40,10 @@ KERNEL_SOURCES = (
     "envs/spec.py",
     "envs/step.py",
     "envs/batched.py",
+    "measure/_deactivation.py",
+    # the layout constants measure/_deactivation.py compiles in
+    "physics/layout.py",
+    "physics/state.py",
     "_numba.py",
 )
 _checked = False

@@ -17,9 +17,12 @@ import math
 
 from numba import njit
 
+from .._numba import invalidate_stale_kernels
 from ..physics._jit import EXACT
 from ..physics.layout import F_LIVE, ID_I, ID_J, M_FLAGS, M_KIND, ST_FN
 from ..physics.state import WEAK
+
+invalidate_stale_kernels()
 
 _WEAK = int(WEAK)
 
