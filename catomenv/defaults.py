@@ -185,6 +185,7 @@ REFINEMENT = {
     "speed_factor": _real(0.25, 0.0, 1.0, lo_open=True),
     "creep_factor": _real(2.0, 1.0, 100.0),
     "tol_factor": _real(0.3, 0.0, 1.0, lo_open=True),
+    "slow_fraction": _real(1.0, 0.0, 1.0, lo_open=True),
 }
 #: thresholds of the per-point diagnostics (catomenv.measure.diagnose, .equilibrium):
 #: a frictional contact with |Fs|/(mu Fn) >= 1 - sliding_tol slides; contacts with

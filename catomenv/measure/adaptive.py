@@ -61,6 +61,7 @@ class Refinement:
     speed_factor: float = REFINEMENT["speed_factor"].default
     creep_factor: float = REFINEMENT["creep_factor"].default
     tol_factor: float = REFINEMENT["tol_factor"].default
+    slow_fraction: float = REFINEMENT["slow_fraction"].default
 
     def __post_init__(self):
         PROGRAM["tolerance"].check("tolerance", self.tolerance)
@@ -79,6 +80,8 @@ class Refinement:
         t = self.tol_factor**level
         return replace(
             base,
+            lead_fraction=1.0 - self.slow_fraction,
+            lead_speed=base.speed,
             speed=base.speed * self.speed_factor**level,
             creep_s0=base.creep_s0 * c,
             creep_steps=int(round(base.creep_steps * c)),
@@ -112,6 +115,11 @@ def _snapshot(drv):
     return (copy.deepcopy(drv.sim), drv.dH, drv.released.copy(), drv.reference_pose)
 
 
+def _jam(p, d: PointDiagnostics, tol: float, floor: float) -> bool:
+    """Nothing touches the wall and the force is zero (within tol tau/r)."""
+    return d.wall_contacts == 0 and abs(p.force) <= tol * floor
+
+
 def _restore(drv, snap) -> None:
     sim, dH, released, pose = snap
     drv.sim = copy.deepcopy(sim)
@@ -121,8 +129,32 @@ def _restore(drv, snap) -> None:
     drv._wall_checked = False
 
 
-def _needs_refinement(p, d: PointDiagnostics, tol: float, floor: float) -> bool:
-    return (not d.relaxed) or d.friction_deficit > tol or d.range_width(p.force, floor) > tol
+def clean_estimate(force: float, d: PointDiagnostics, tol: float, floor: float,
+                   lifting: bool) -> float | None:
+    """The error estimate (-) of a setting whose diagnostics say its force is the
+    quasi-static one, None if they do not.
+
+    Clean: the relaxation converged, friction is mobilised (deficit <= tol) and either the
+    equilibrium range is narrower than tol (estimate: the deficit) or the force sits at
+    the range's limit end, the lower for lifting and the upper for yield, with the deficit
+    and the distance to that end together below tol (estimate: their sum;
+    :meth:`PointDiagnostics.limit_gap`).
+    """
+    if not d.relaxed or d.friction_deficit > tol:
+        return None
+    if d.range_width(force, floor) <= tol:
+        return d.friction_deficit
+    est = d.friction_deficit + d.limit_gap(force, floor, lifting)
+    return est if est <= tol else None
+
+
+def limit_open(d: PointDiagnostics, lifting: bool) -> bool:
+    """The equilibrium range is unbounded on the limit side (below a lifting point, above
+    a yield point): a self-stress that friction carries at any size moves the wall force
+    towards the limit without motion, so the contact set has no limit state."""
+    if d.unique:
+        return False
+    return d.range_lo_N == -math.inf if lifting else d.range_hi_N == math.inf
 
 
 def measure_point(drv, dz: float, refinement: Refinement | None = None):
@@ -141,18 +173,23 @@ def measure_point(drv, dz: float, refinement: Refinement | None = None):
     base = drv.approach
     floor = drv.scene.tau / drv.scene.r
     tol = ref.tolerance
+    lifting = dz >= 0
     snap = _snapshot(drv) if ref.max_levels > 0 else None
     n0 = drv.steps
     p = drv.increment(dz)
     d = diagnose(drv, p.force, p.unbalanced, p.converged)
     first_steps = max(p.steps, 1)
     history = [(0, p.force, p.steps, d.friction_deficit, d.range_width(p.force, floor))]
-    level, status, estimate = 0, "converged", d.friction_deficit
+    level, status = 0, "converged"
+    estimate = clean_estimate(p.force, d, tol, floor, lifting)
     if getattr(p, "wedged", False):
-        status = "wedged"
-    elif _needs_refinement(p, d, tol, floor):
+        status, estimate = "wedged", d.friction_deficit
+    elif estimate is None:
         status = "budget"
-        forces = [p.force]
+        forces, deficits = [p.force], [d.friction_deficit]
+        opened = [limit_open(d, lifting)]
+        jams = [_jam(p, d, tol, floor)]
+        wide_agree = [False]  # per setting: agrees with the previous one, range > tol
         last_cost = first_steps
         try:
             for k in range(1, ref.max_levels + 1):
@@ -170,20 +207,43 @@ def measure_point(drv, dz: float, refinement: Refinement | None = None):
                 # agreement with the previous setting or with an earlier one
                 dev = [abs(p.force - f) / max(abs(p.force), floor) for f in forces]
                 estimate = dev[-1]
-                jam = d.wall_contacts == 0 and abs(p.force) <= tol * floor
-                if d.relaxed and min(dev) <= tol and not jam:
-                    estimate = min(dev)
-                    if width <= tol:
-                        status = "refined"
-                        break
-                    if d.friction_deficit <= tol:
-                        # the settings agree, friction is mobilised and yet the contact
-                        # set admits a range of equilibria: slower settings do not narrow it
-                        status = "indeterminate"
-                        break
-                    # else friction is still not mobilised (a contact sticking inside its
-                    # cone): a slower approach may make it slide and the point unique
+                jams.append(_jam(p, d, tol, floor))
+                opened.append(limit_open(d, lifting))
+                agrees = d.relaxed and dev[-1] <= tol
+                wide_agree.append(agrees and width > tol)
                 forces.append(p.force)
+                deficits.append(d.friction_deficit)
+                if jams[-1]:
+                    if jams[-2]:
+                        break  # nothing touches the wall at two settings: jammed (below)
+                    continue
+                clean = clean_estimate(p.force, d, tol, floor, lifting)
+                if clean is not None:
+                    # the evidence that accepts a point at the program's own setting
+                    status, estimate = "refined", clean
+                    break
+                if d.relaxed and min(dev) <= tol and d.friction_deficit <= tol:
+                    # the settings agree, friction is mobilised and yet the contact set
+                    # admits a range of equilibria: slower settings do not narrow it
+                    status, estimate = "indeterminate", min(dev)
+                    break
+                if opened[-1] and opened[-2]:
+                    # two successive settings end in a contact set without a limit state
+                    status = "indeterminate"
+                    break
+                if wide_agree[-1] and wide_agree[-2]:
+                    # three successive settings give the same force and the range stays
+                    # wider than the tolerance
+                    status = "indeterminate"
+                    break
+                if agrees and abs(deficits[-1] - deficits[-2]) <= tol * max(deficits[-2:]):
+                    # the slower setting reproduced the force and the unmobilised friction:
+                    # the state this increment starts from holds it, re-measuring the
+                    # increment cannot release it (budget, or indeterminate if wide)
+                    estimate = max(dev[-1], d.friction_deficit)
+                    break
+                # else a lock that a slower approach may release, or the settings
+                # disagree: refine further
         finally:
             drv.approach = base
         width = d.range_width(p.force, floor)

@@ -12,7 +12,14 @@ Read from the final state of a quasi-static increment (:meth:`QuasiStaticDriver.
   the mechanism does not mobilise. ``friction_deficit`` sums what is missing,
   ``(mu Fn - F_t,opposing)`` over those contacts, relative to the wall force (floor
   ``tau/r``): a bound of order one on the relative force error it causes, used as the
-  trigger and error estimate of the refinement (:mod:`catomenv.measure.adaptive`);
+  trigger and error estimate of the refinement (:mod:`catomenv.measure.adaptive`).
+  A released module (deactivated at the end of its line: a free sphere, no torque, no
+  bond) is not part of the mechanism: where it did not slip it is carried along by its
+  neighbours and its friction sticks without any lock, so those contacts are left out
+  (whether their friction could change the wall force is what the uniqueness analysis
+  says: the released module is one of its free bodies). Counting them flagged points
+  whose force was Eq. (1) within 1e-4 with a "deficit" of 8-13 % (Fig. 8 after the
+  first deactivation); a released module's contact that slipped is counted;
 * the **unbalanced-force ratio** reached and whether the relaxation met its criterion;
 * **uniqueness**: the range of equilibrium wall forces of the final contact set
   (:func:`catomenv.measure.equilibrium.equilibrium_range`);
@@ -66,6 +73,26 @@ class PointDiagnostics:
         w = self.range_hi_N - self.range_lo_N
         return w / max(abs(force), floor) if math.isfinite(w) else math.inf
 
+    def limit_gap(self, force: float, floor: float, lifting: bool) -> float:
+        """Distance of ``force`` (N) from the limit end of the equilibrium range relative
+        to max(|force|, floor) (-): the lower end for a lifting point, the upper end for a
+        yield point (0 if unique, inf if that end is unbounded).
+
+        Lifting and yield are the two limit states of the actuator's equilibria with
+        friction: the lifting force is the smallest wall force the contact set can
+        balance with its sliding contacts at the Coulomb limit (below it the actuator
+        extends), the yield force the largest (above it the wall pushes it back), and the
+        frictionless force lies between them (Fig. 7, Appendix A.1.2). A range that
+        reaches past the force only on the other side is the other limit state's, not a
+        second lifting (yield) force.
+        """
+        if self.unique:
+            return 0.0
+        end = self.range_lo_N if lifting else self.range_hi_N
+        if not math.isfinite(end):
+            return math.inf
+        return max(force - end if lifting else end - force, 0.0) / max(abs(force), floor)
+
 
 def wall_mask(drv) -> np.ndarray:
     """(n_bodies,) bool: the measured wall, i.e. the upper group and the frame it holds."""
@@ -78,7 +105,8 @@ def contact_table(drv, c: dict | None = None) -> dict:
     """Per live contact of ``drv.sim``: ``contacts()`` plus ``mobilisation`` (-, NaN where
     undefined), ``slip_length_m``, ``slip_m`` (k, 3) over the final approach, ``cos_slip``
     (cosine of Fs with the slip; < 0 is friction opposing it) and ``considered`` (a
-    frictional contact carrying force with a dynamic body)."""
+    frictional contact carrying force with a dynamic body, except a released module's
+    contact that did not slip: see the module docstring)."""
     sim = drv.sim
     b = sim.bodies
     c = sim.contacts() if c is None else c
@@ -92,7 +120,14 @@ def contact_table(drv, c: dict | None = None) -> dict:
     cos = np.where(den > 0, np.einsum("ij,ij->i", c["fs"], s) / np.where(den > 0, den, 1.0), 0.0)
     floor = FN_FLOOR * drv.scene.tau / drv.scene.r
     dyn = b.dynamic[c["i"]] | b.dynamic[c["j"]]
-    considered = np.isfinite(mob) & dyn & (c["fn"] > floor)
+    # a released module (a free sphere, Sec. 3.1.1 deactivation) whose contact did not slip
+    # is carried along by its neighbours: no mechanism slides there
+    rel = np.zeros(b.n, dtype=bool)
+    released = getattr(drv, "released", None)
+    if released is not None and np.any(released):
+        rel[drv.scene.active_ids[released]] = True
+    carried = (rel[c["i"]] | rel[c["j"]]) & ~(np.linalg.norm(s, axis=1) > lam)
+    considered = np.isfinite(mob) & dyn & (c["fn"] > floor) & ~carried
     return {**c, "mobilisation": mob, "slip_length_m": lam, "slip_m": s, "cos_slip": cos,
             "considered": considered}  # fmt: skip
 

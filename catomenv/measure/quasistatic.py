@@ -60,6 +60,7 @@ from ..errors import ConfigError
 from ..physics import RECONNECT_RELEASE, WEAK, DEMParams, Simulation
 from ..physics.observe import any_within
 from ..scenes.scene import Scene
+from ..validation import check_real
 from ._deactivation import deactivation_candidates
 
 
@@ -83,10 +84,19 @@ class Approach:
     creep_profile: str = PROGRAM["creep_profile"].default  # "linear" (constant) or "smooth"
     creep_chunk: int = PROGRAM["creep_chunk"].default  # steps per velocity of "smooth"
     deactivation: str = PROGRAM["deactivation"].default  # past the line's end: release | remove
+    #: the first ``lead_fraction`` of the move (A-B) at ``lead_speed`` (m/s), the rest at
+    #: ``speed``: how a refinement level slows down only the end of the move
+    #: (:class:`catomenv.measure.adaptive.Refinement`); 0, the program's own, moves at
+    #: ``speed`` throughout. Not config keys.
+    lead_fraction: float = 0.0
+    lead_speed: float = 0.0
 
     def __post_init__(self):
         for k in APPROACH_KEYS:
             PROGRAM[k].check(f"Approach.{k}", getattr(self, k))
+        check_real("Approach.lead_fraction", self.lead_fraction, 0.0, 1.0, hi_open=True)
+        if self.lead_fraction > 0.0:
+            PROGRAM["speed"].check("Approach.lead_speed", self.lead_speed)
 
     @classmethod
     def from_program(cls, p) -> Approach:
@@ -526,7 +536,12 @@ class QuasiStaticDriver:
         n0 = self.steps
         if dz < 0:
             f0, u0 = self.wall_force(), self.sim.elastic_energy()
-        self.move(dz - s * creep if abs(dz) > creep else 0.0)
+        travel = dz - s * creep if abs(dz) > creep else 0.0
+        if a.lead_fraction > 0.0 and travel != 0.0:
+            lead = travel * a.lead_fraction
+            self.move(lead, max(1, int(math.ceil(abs(lead) / (a.lead_speed * self.sim.dt)))))
+            travel -= lead
+        self.move(travel)
         self.relax(10.0 * a.unbalanced_tol, 10.0 * a.force_rtol)
         self.mark_reference()
         self.creep_move(s * creep, self.creep_steps)

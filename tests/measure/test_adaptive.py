@@ -130,3 +130,126 @@ def test_refinement_settings_are_validated_and_slow_down():
                 {"speed_factor": 1.5}):  # fmt: skip
         with pytest.raises(ConfigError):
             dataclasses.replace(ref, **bad)
+
+
+# ---------------------------------------------------------------- what refinement costs
+def test_an_indeterminate_point_does_not_spend_the_whole_budget():
+    """The straight pump column with the default refinement (4 levels, 40x budget): one
+    slower setting reproduces the force and the unmobilised friction and the range stays
+    wide, so the point is called indeterminate there instead of after all four levels
+    (which cost 17x the first measurement before)."""
+    cfg = _pump4(**{"program.dH_end_r": 0.0, "program.n_points": 1,
+                    "program.max_refinements": 4})  # fmt: skip
+    (straight,) = run_program(cfg).lifting
+    assert straight.status == "indeterminate" and math.isnan(straight.force)
+    assert straight.level == 1
+    assert straight.steps <= 3 * straight.history[0][2]
+    d = straight.diagnostics
+    assert not d.unique and d.range_hi_N - d.range_lo_N > 0.01 * straight.measured
+
+
+def test_a_lattice_point_whose_range_is_open_below_stops_after_one_slower_setting():
+    """Fig. 8 (8x2, mu = 0.2) at dH = 2r: pinched modules hold a self-stress that friction
+    carries at any size and that lowers the wall force, so the contact set has no lifting
+    limit state. Two successive settings that both end with the range open below say
+    indeterminate (it took 3 levels, 25x the first cost, before), although the two
+    settings' forces differ."""
+    cfg = load_config(configs_dir() / "square_8x2_single.yaml").with_overrides(
+        {"module.E": 200e6, "program.kind": "lifting", "program.dH_start_r": 1.6,
+         "program.dH_end_r": 2.0, "program.n_points": 2})  # fmt: skip
+    before, lattice = run_program(cfg).lifting
+    assert before.status == "converged"
+    assert lattice.status == "indeterminate" and lattice.level == 1
+    assert [h[4] for h in lattice.history] == [math.inf, math.inf]  # open at both settings
+    assert lattice.diagnostics.range_lo_N == -math.inf
+    assert abs(lattice.history[1][1] / lattice.history[0][1] - 1.0) > 0.01  # they differ
+    assert lattice.steps <= 4 * lattice.history[0][2]
+
+
+def test_a_strut_lock_is_refined_not_called_indeterminate():
+    """The held-out 4x2 square (mu = 0.3, E = 100 MPa) at 3.3 r: the fast program leaves a
+    module friction-locked as a strut (several times Eq. (1)); its equilibrium range is
+    unbounded *above* at the first two settings and bounded below by Eq. (1), the
+    lifting limit state. The refinement goes on to the first setting with clean
+    diagnostics and gives Eq. (1) (the slow program's force), without a confirmation
+    level: an early stop on "unbounded at two settings" would call it indeterminate."""
+    cfg = load_config(configs_dir() / "square_4x1_single.yaml").with_overrides(
+        {"scene.Nx": 2, "module.mu": 0.3, "module.E": 100e6, "program.kind": "lifting",
+         "program.dH_start_r": 3.0, "program.dH_end_r": 3.3, "program.n_points": 2})  # fmt: skip
+    _, lock = run_program(cfg).lifting
+    eq1 = an.square_force(lock.dH, R, TAU, 4, 2, 0.3, 1, 1)
+    assert lock.history[0][1] > 2.0 * eq1  # the lock
+    assert lock.history[0][4] == math.inf and lock.history[1][4] == math.inf
+    assert lock.status == "refined" and lock.level == 2
+    assert abs(lock.force / eq1 - 1.0) < 1e-3
+    h = lock.history[-1]
+    assert h[3] <= 0.01 and h[4] <= 0.01  # accepted on clean diagnostics
+    assert lock.estimate <= 0.01
+    assert lock.steps <= 10 * lock.history[0][2]
+
+
+def test_a_frozen_deficit_stops_the_refinement_with_status_budget():
+    """The shipped pump (mu = 0.04) at the straight column: a pair of counter-rotating
+    modules sticks (3.8 % of the wall force of friction not mobilised) and a slower
+    setting reproduces the force and that friction exactly. Re-measuring the increment
+    cannot release it, so the refinement stops after one level (four before, 9x the
+    cost) and the point is not certified: budget, with the deficit as its estimate."""
+    cfg = load_config(configs_dir() / "pump_nz4.yaml").with_overrides(
+        {"program.dH_end_r": 0.0, "program.n_points": 1})
+    (p,) = run_program(cfg).lifting
+    assert p.status == "budget" and p.level == 1
+    d0, d1 = p.history[0][3], p.history[1][3]
+    assert d1 > 0.01 and abs(d1 - d0) <= 0.01 * d1
+    assert abs(p.history[1][1] / p.history[0][1] - 1.0) <= 0.01
+    assert p.estimate >= d1 and np.isfinite(p.force)
+
+
+def _diag(force, lo, hi, deficit=0.0):
+    from catomenv.measure.diagnose import PointDiagnostics
+
+    return PointDiagnostics(unique=False, range_lo_N=lo, range_hi_N=hi, friction_deficit=deficit,
+                            n_free=1)  # fmt: skip
+
+
+def test_limit_end_of_the_range_accepts_lifting_at_its_bottom_and_yield_at_its_top():
+    from catomenv.measure.adaptive import clean_estimate, limit_open
+
+    floor, tol = TAU / R, 0.01
+    F = 1e-5
+    # lifting at the bottom of a 5 % range: the rest of the range is the yield side
+    d = _diag(F, 0.998 * F, 1.05 * F, deficit=0.003)
+    assert d.limit_gap(F, floor, True) == pytest.approx(0.002)
+    assert clean_estimate(F, d, tol, floor, True) == pytest.approx(0.005)
+    # the same range is not clean for a yield point at its bottom
+    assert clean_estimate(F, d, tol, floor, False) is None
+    assert clean_estimate(1.049 * F, d, tol, floor, False) is not None
+    # friction not mobilised: never clean
+    assert clean_estimate(F, _diag(F, F, 1.05 * F, deficit=0.02), tol, floor, True) is None
+    # open towards the limit state: no lifting force, however the DEM ends
+    op = _diag(F, -math.inf, 1.01 * F)
+    assert limit_open(op, True) and not limit_open(op, False)
+    assert clean_estimate(F, op, tol, floor, True) is None
+    # open on the other side (a strut lock above Eq. (1)): refinable
+    strut = _diag(3 * F, F, math.inf)
+    assert not limit_open(strut, True) and limit_open(strut, False)
+    assert strut.limit_gap(3 * F, floor, True) == pytest.approx(2 / 3)
+
+
+def test_a_released_module_that_did_not_slip_is_not_counted_as_unmobilised_friction():
+    """A released module (a free sphere) is carried along by its neighbours: where it does
+    not slip, its sticking friction is no lock of the mechanism (the uniqueness analysis,
+    where it is a free body, says whether it changes the wall force)."""
+    from catomenv.measure.diagnose import contact_table
+
+    cfg = load_config(configs_dir() / "primitive_m1.yaml")
+    drv = driver_from_config(cfg)
+    drv.sim.step(200)
+    drv.mark_reference()  # no slip since: every contact sticks
+    t = contact_table(drv)
+    act = drv.scene.active_ids[0]
+    touches = (t["i"] == act) | (t["j"] == act)
+    frictional = np.isfinite(t["mobilisation"]) & touches & (t["fn"] > 0)
+    assert np.any(t["considered"] & frictional)
+    drv.released[:] = True
+    t = contact_table(drv)
+    assert not np.any(t["considered"] & frictional)
