@@ -55,7 +55,8 @@ other catomenv tools; all the other keys are documented below and in ``docs/repr
                                      # the contacts, as Eq. (1) assumes)
       tolerance: 0.01                # self-checking program: relative force tolerance of
                                      # each point (0: the fixed program, no diagnostics)
-      max_refinements: 4             # ... slower re-measurements of a flagged point
+      reapproaches: 2                # ... re-approaches of a flagged point's end state
+      max_refinements: 4             # ... then slower re-measurements from its start
       refine_budget: 40.0            # ... a point's steps <= this x its first measurement
 
 The values shown are the defaults; every default and range lives in
@@ -241,6 +242,7 @@ class ProgramConfig:
     average_steps: int = PROGRAM["average_steps"].default
     deactivation: str = PROGRAM["deactivation"].default
     tolerance: float = PROGRAM["tolerance"].default
+    reapproaches: int = PROGRAM["reapproaches"].default
     max_refinements: int = PROGRAM["max_refinements"].default
     refine_budget: float = PROGRAM["refine_budget"].default
 

@@ -169,11 +169,13 @@ PROGRAM = {
     # a module past the end of its line: release (a free sphere) | remove (Eq. (1))
     "deactivation": _choice("release", DEACTIVATIONS),
     # the self-checking program (catomenv.measure.adaptive): relative force tolerance of
-    # every point (0: the fixed program, no diagnostics); how many slower re-measurements
-    # a flagged point may get; and its step budget, a multiple of its first measurement.
+    # every point (0: the fixed program, no diagnostics); how many re-approaches of its
+    # end state and then how many slower re-measurements a flagged point may get; and its
+    # step budget, a multiple of its first measurement.
     # Chosen so that the shipped configs converge at the paper's mu (up to 0.5): measured
     # in docs/reproduction.md ("Self-checking measurement")
     "tolerance": _real(0.01, 0.0, 1.0),
+    "reapproaches": _int(2, 0, 20),
     "max_refinements": _int(4, 0, 20),
     "refine_budget": _real(40.0, 1.0, 1e6),
 }
@@ -185,7 +187,9 @@ REFINEMENT = {
     "speed_factor": _real(0.25, 0.0, 1.0, lo_open=True),
     "creep_factor": _real(2.0, 1.0, 100.0),
     "tol_factor": _real(0.3, 0.0, 1.0, lo_open=True),
-    "slow_fraction": _real(1.0, 0.0, 1.0, lo_open=True),
+    # re-approach of a flagged point's end state: the wall backs off this many final
+    # approaches (creep lengths) and creeps back over them (catomenv.measure.adaptive)
+    "back_creeps": _real(3.0, 1.0, 1000.0),
 }
 #: thresholds of the per-point diagnostics (catomenv.measure.diagnose, .equilibrium):
 #: a frictional contact with |Fs|/(mu Fn) >= 1 - sliding_tol slides; contacts with

@@ -61,13 +61,15 @@ class Refinement:
     speed_factor: float = REFINEMENT["speed_factor"].default
     creep_factor: float = REFINEMENT["creep_factor"].default
     tol_factor: float = REFINEMENT["tol_factor"].default
-    slow_fraction: float = REFINEMENT["slow_fraction"].default
+    reapproaches: int = PROGRAM["reapproaches"].default
+    back_creeps: float = REFINEMENT["back_creeps"].default
 
     def __post_init__(self):
         PROGRAM["tolerance"].check("tolerance", self.tolerance)
         if not self.tolerance > 0.0:
             raise ConfigError(f"tolerance must be > 0 for a Refinement, got {self.tolerance!r}")
         PROGRAM["max_refinements"].check("max_levels", self.max_levels)
+        PROGRAM["reapproaches"].check("reapproaches", self.reapproaches)
         PROGRAM["refine_budget"].check("budget", self.budget)
         for key in REFINEMENT:
             REFINEMENT[key].check(key, getattr(self, key))
@@ -80,8 +82,6 @@ class Refinement:
         t = self.tol_factor**level
         return replace(
             base,
-            lead_fraction=1.0 - self.slow_fraction,
-            lead_speed=base.speed,
             speed=base.speed * self.speed_factor**level,
             creep_s0=base.creep_s0 * c,
             creep_steps=int(round(base.creep_steps * c)),
@@ -98,26 +98,24 @@ def refinement_from_program(p) -> Refinement | None:
     if tol <= 0.0:
         return None
     return Refinement(tolerance=tol, max_levels=int(p.max_refinements),
+                      reapproaches=int(getattr(p, "reapproaches", PROGRAM["reapproaches"].default)),
                       budget=float(p.refine_budget))  # fmt: skip
 
 
 def settings(approach) -> dict:
-    """The numerical settings of a measurement, for the CSV (SI / units of s0)."""
+    """The numerical settings of a measurement, for the CSV (SI / units of s0);
+    ``reapproach`` 1 for a re-approach of the end state, 0 for an increment."""
     return {
         "speed_m_per_s": float(approach.speed),
         "creep_s0": float(approach.creep_s0),
         "creep_steps": int(approach.creep_steps),
         "unbalanced_tol": float(approach.unbalanced_tol),
+        "reapproach": 0,
     }
 
 
 def _snapshot(drv):
     return (copy.deepcopy(drv.sim), drv.dH, drv.released.copy(), drv.reference_pose)
-
-
-def _jam(p, d: PointDiagnostics, tol: float, floor: float) -> bool:
-    """Nothing touches the wall and the force is zero (within tol tau/r)."""
-    return d.wall_contacts == 0 and abs(p.force) <= tol * floor
 
 
 def _restore(drv, snap) -> None:
@@ -157,6 +155,58 @@ def limit_open(d: PointDiagnostics, lifting: bool) -> bool:
     return d.range_lo_N == -math.inf if lifting else d.range_hi_N == math.inf
 
 
+def _jam(p, d: PointDiagnostics, tol: float, floor: float) -> bool:
+    """Nothing touches the wall and the force is zero (within tol tau/r)."""
+    return d.wall_contacts == 0 and abs(p.force) <= tol * floor
+
+
+class _Ladder:
+    """The settings measured for one point and the rules that end its refinement."""
+
+    def __init__(self, tol: float, floor: float, lifting: bool):
+        self.tol, self.floor, self.lifting = tol, floor, lifting
+        self.forces: list[float] = []
+        self.deficits: list[float] = []
+        self.jams: list[bool] = []
+        self.wide_agree: list[bool] = []  # agrees with the previous setting, range > tol
+
+    def add(self, p, d: PointDiagnostics) -> float:
+        """Record a setting; return its deviation from the nearest earlier one (-)."""
+        tol, floor = self.tol, self.floor
+        dev = [abs(p.force - f) / max(abs(p.force), floor) for f in self.forces]
+        agrees = bool(dev) and d.relaxed and dev[-1] <= tol
+        self.wide_agree.append(agrees and d.range_width(p.force, floor) > tol)
+        self.jams.append(_jam(p, d, tol, floor))
+        self.forces.append(p.force)
+        self.deficits.append(d.friction_deficit)
+        self.dev = dev
+        self.agrees = agrees
+        return dev[-1] if dev else 0.0
+
+    def verdict(self, p, d: PointDiagnostics):
+        """(status, estimate) that ends the refinement at this setting, or None."""
+        tol = self.tol
+        clean = clean_estimate(p.force, d, tol, self.floor, self.lifting)
+        if clean is not None:
+            return "refined", clean  # the evidence that accepts a point at the first setting
+        if d.relaxed and min(self.dev) <= tol and d.friction_deficit <= tol:
+            # the settings agree, friction is mobilised and yet the contact set admits a
+            # range of equilibria: slower settings do not narrow it
+            return "indeterminate", min(self.dev)
+        if len(self.wide_agree) >= 2 and self.wide_agree[-1] and self.wide_agree[-2]:
+            # three successive settings give the same force and the range stays wider than
+            # the tolerance
+            return "indeterminate", self.dev[-1]
+        if self.agrees and (
+            abs(self.deficits[-1] - self.deficits[-2]) <= tol * max(self.deficits[-2:])
+        ):
+            # the slower move reproduced the force and the unmobilised friction: the state
+            # this increment starts from holds it, re-measuring the increment cannot release
+            # it (budget, or indeterminate if wide)
+            return "budget", max(self.dev[-1], d.friction_deficit)
+        return None
+
+
 def measure_point(drv, dz: float, refinement: Refinement | None = None):
     """Move the wall of ``drv`` (:class:`QuasiStaticDriver`) by ``dz`` (m; > 0 lifting,
     < 0 yield) and measure the force to ``refinement.tolerance``; returns the
@@ -180,70 +230,97 @@ def measure_point(drv, dz: float, refinement: Refinement | None = None):
     d = diagnose(drv, p.force, p.unbalanced, p.converged)
     first_steps = max(p.steps, 1)
     history = [(0, p.force, p.steps, d.friction_deficit, d.range_width(p.force, floor))]
-    level, status = 0, "converged"
+    level, status, used = 0, "converged", settings(base)
     estimate = clean_estimate(p.force, d, tol, floor, lifting)
     if getattr(p, "wedged", False):
         status, estimate = "wedged", d.friction_deficit
     elif estimate is None:
-        status = "budget"
-        forces, deficits = [p.force], [d.friction_deficit]
-        opened = [limit_open(d, lifting)]
-        jams = [_jam(p, d, tol, floor)]
-        wide_agree = [False]  # per setting: agrees with the previous one, range > tol
+        status, estimate = "budget", d.friction_deficit
+        # the rules that end the refinement compare increments (the first setting and the
+        # slower re-measurements): a re-approach ends near the state its increment made
+        ladder = _Ladder(tol, floor, lifting)
+        ladder.add(p, d)
+        done = False
+
+        def over(cost):  # would a setting of about this cost exceed the point's budget?
+            return drv.steps - n0 + cost > ref.budget * first_steps
+
+        opened = [limit_open(d, lifting)]  # per setting, re-approaches included
+
+        def record(q, dq, sett):
+            nonlocal p, d, level, used
+            p, d, used = q, dq, sett
+            opened.append(limit_open(dq, lifting))
+            level = len(history)
+            history.append((level, q.force, q.steps, dq.friction_deficit,
+                            dq.range_width(q.force, floor)))  # fmt: skip
+
+        # 1. re-approaches of the end state: a fraction of an increment's cost, and enough
+        # where an impact or the ringing of the fast move left friction inside the cones
+        # of a mechanism (Fig. 8 after the first deactivation); accepted on clean
+        # diagnostics only. Not tried where nothing touches the wall, or where the contact
+        # set has an equilibrium range unbounded on the side away from the limit state (a
+        # strut: a self-stress set by the increment's path that only a slower increment
+        # undoes); given up after one that reproduced the previous force without
+        # mobilising friction, or ended unbounded. Two successive settings (re-approach or
+        # increment) that end in a contact set without a limit state make the point
+        # indeterminate (the lattice positions of Fig. 8: pinched modules)
+        length = ref.back_creeps * drv.creep
+        prev = p.force
+        tries = ref.reapproaches
+        strut = not math.isfinite(d.range_width(p.force, floor)) and not limit_open(d, lifting)
+        if strut or _jam(p, d, tol, floor):
+            tries = 0
+        for j in range(tries):
+            n_steps = int(round(drv.creep_steps * ref.creep_factor**j))
+            if over(2 * n_steps):
+                break
+            q = drv.reapproach(dz, length, n_steps)
+            dq = diagnose(drv, q.force, q.unbalanced, q.converged)
+            record(q, dq, {**settings(base), "creep_s0": base.creep_s0 * ref.back_creeps,
+                           "creep_steps": int(round(base.creep_steps * ref.creep_factor**j)),
+                           "reapproach": 1})  # fmt: skip
+            estimate = dq.friction_deficit
+            clean = clean_estimate(q.force, dq, tol, floor, lifting)
+            if clean is not None:
+                status, estimate, done = "refined", clean, True
+                break
+            if opened[-1] and opened[-2]:
+                status, estimate, done = "indeterminate", abs(q.force - prev) / max(
+                    abs(q.force), floor), True  # fmt: skip
+                break
+            same = abs(q.force - prev) <= tol * max(abs(q.force), floor)
+            if same or not math.isfinite(dq.range_width(q.force, floor)) or _jam(q, dq, tol, floor):
+                break
+            prev = q.force
+        # 2. slower re-measurements of the increment from its start
         last_cost = first_steps
         try:
             for k in range(1, ref.max_levels + 1):
+                if done:
+                    break
                 # level k costs about level k - 1 times the move's slow-down
-                if drv.steps - n0 + last_cost / ref.speed_factor > ref.budget * first_steps:
+                if over(last_cost / ref.speed_factor):
                     break
                 _restore(drv, snap)
+                drv.stop_free_released()
                 drv.approach = ref.approach(base, k)
-                p = drv.increment(dz)
-                last_cost = p.steps
-                d = diagnose(drv, p.force, p.unbalanced, p.converged)
-                width = d.range_width(p.force, floor)
-                history.append((k, p.force, p.steps, d.friction_deficit, width))
-                level = k
-                # agreement with the previous setting or with an earlier one
-                dev = [abs(p.force - f) / max(abs(p.force), floor) for f in forces]
-                estimate = dev[-1]
-                jams.append(_jam(p, d, tol, floor))
-                opened.append(limit_open(d, lifting))
-                agrees = d.relaxed and dev[-1] <= tol
-                wide_agree.append(agrees and width > tol)
-                forces.append(p.force)
-                deficits.append(d.friction_deficit)
-                if jams[-1]:
-                    if jams[-2]:
+                q = drv.increment(dz)
+                last_cost = q.steps
+                record(q, diagnose(drv, q.force, q.unbalanced, q.converged),
+                       settings(drv.approach))  # fmt: skip
+                estimate = ladder.add(p, d)
+                if ladder.jams[-1]:
+                    if ladder.jams[-2]:
                         break  # nothing touches the wall at two settings: jammed (below)
                     continue
-                clean = clean_estimate(p.force, d, tol, floor, lifting)
-                if clean is not None:
-                    # the evidence that accepts a point at the program's own setting
-                    status, estimate = "refined", clean
-                    break
-                if d.relaxed and min(dev) <= tol and d.friction_deficit <= tol:
-                    # the settings agree, friction is mobilised and yet the contact set
-                    # admits a range of equilibria: slower settings do not narrow it
-                    status, estimate = "indeterminate", min(dev)
-                    break
-                if opened[-1] and opened[-2]:
+                v = ladder.verdict(p, d)
+                if v is None and opened[-1] and opened[-2]:
                     # two successive settings end in a contact set without a limit state
-                    status = "indeterminate"
+                    v = ("indeterminate", ladder.dev[-1])
+                if v is not None:
+                    status, estimate = v
                     break
-                if wide_agree[-1] and wide_agree[-2]:
-                    # three successive settings give the same force and the range stays
-                    # wider than the tolerance
-                    status = "indeterminate"
-                    break
-                if agrees and abs(deficits[-1] - deficits[-2]) <= tol * max(deficits[-2:]):
-                    # the slower setting reproduced the force and the unmobilised friction:
-                    # the state this increment starts from holds it, re-measuring the
-                    # increment cannot release it (budget, or indeterminate if wide)
-                    estimate = max(dev[-1], d.friction_deficit)
-                    break
-                # else a lock that a slower approach may release, or the settings
-                # disagree: refine further
         finally:
             drv.approach = base
         width = d.range_width(p.force, floor)
@@ -264,7 +341,7 @@ def measure_point(drv, dz: float, refinement: Refinement | None = None):
     p.status = status
     p.estimate = float(estimate)
     p.level = level
-    p.settings = settings(ref.approach(base, level))
+    p.settings = used
     p.diagnostics = d
     p.history = history
     return p

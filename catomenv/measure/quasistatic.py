@@ -60,7 +60,6 @@ from ..errors import ConfigError
 from ..physics import RECONNECT_RELEASE, WEAK, DEMParams, Simulation
 from ..physics.observe import any_within
 from ..scenes.scene import Scene
-from ..validation import check_real
 from ._deactivation import deactivation_candidates
 
 
@@ -84,19 +83,10 @@ class Approach:
     creep_profile: str = PROGRAM["creep_profile"].default  # "linear" (constant) or "smooth"
     creep_chunk: int = PROGRAM["creep_chunk"].default  # steps per velocity of "smooth"
     deactivation: str = PROGRAM["deactivation"].default  # past the line's end: release | remove
-    #: the first ``lead_fraction`` of the move (A-B) at ``lead_speed`` (m/s), the rest at
-    #: ``speed``: how a refinement level slows down only the end of the move
-    #: (:class:`catomenv.measure.adaptive.Refinement`); 0, the program's own, moves at
-    #: ``speed`` throughout. Not config keys.
-    lead_fraction: float = 0.0
-    lead_speed: float = 0.0
 
     def __post_init__(self):
         for k in APPROACH_KEYS:
             PROGRAM[k].check(f"Approach.{k}", getattr(self, k))
-        check_real("Approach.lead_fraction", self.lead_fraction, 0.0, 1.0, hi_open=True)
-        if self.lead_fraction > 0.0:
-            PROGRAM["speed"].check("Approach.lead_speed", self.lead_speed)
 
     @classmethod
     def from_program(cls, p) -> Approach:
@@ -125,7 +115,9 @@ class Point:
     #: error estimate (-): the friction deficit of a point measured once, the relative
     #: difference of the last two settings of a refined one; NaN without diagnostics
     estimate: float = math.nan
-    #: refinement level of the setting that gave the force (0: the program's own)
+    #: refinement level of the setting that gave the force: 0 the program's own, k the
+    #: k-th setting after it (re-approaches of the end state first, then slower
+    #: re-measurements; ``settings["reapproach"]`` says which)
     level: int = 0
     #: the program's force at that setting, N (= force unless indeterminate)
     measured: float = math.nan
@@ -188,6 +180,7 @@ def point_columns(prefix: str, points: list[Point]) -> dict[str, np.ndarray]:
         "speed_m_per_s": np.array([sett(p, "speed_m_per_s") for p in points], dtype=float),
         "creep_s0": np.array([sett(p, "creep_s0") for p in points], dtype=float),
         "creep_steps": np.array([sett(p, "creep_steps") for p in points], dtype=float),
+        "reapproach": np.array([sett(p, "reapproach") for p in points], dtype=float),
         "unbalanced_rel": np.array([p.unbalanced for p in points], dtype=float),
         "mobilisation_min": np.array([diag(p, "mobilisation_min", math.nan) for p in points]),
         "n_unmobilised": np.array([diag(p, "n_unmobilised", -1) for p in points]),
@@ -349,6 +342,61 @@ class QuasiStaticDriver:
             if self.approach.deactivation == "remove":
                 self._remove(ids)
         return int(new.sum())
+
+    def stop_free_released(self) -> int:
+        """Bring to rest the released modules that touch nothing; return how many.
+
+        A released module (``deactivation = "release"``) is a free sphere. Once it leaves
+        every contact no force acts on it, and the local (Cundall) damping of the
+        integrator, proportional to the force, cannot slow it: it keeps the velocity it had
+        when it came free, drifts through the window and hits a frame somewhere later. Each
+        impact rings the frames and leaves the sliding contacts inside their friction cones
+        (Fig. 8 after the first deactivation: +3..17 % on the lifting force of the fast
+        program, the pushed contacts at 0.1-0.8 of mu Fn). In the quasi-static limit that
+        the measurement stands for, the velocity of a body no force acts on is zero (a
+        slower program leaves it proportionally slower), so stopping it changes no force
+        and removes the impacts. Used by the refinement (:mod:`catomenv.measure.adaptive`),
+        not by :meth:`increment`, so the fixed program is unchanged.
+        """
+        if not self.released.any() or self.approach.deactivation == "remove":
+            return 0
+        b = self.sim.bodies
+        ids = self.scene.active_ids[self.released]
+        c = self.sim.contacts()
+        live = c["fn"] > 0.0
+        touching = np.zeros(b.n, dtype=bool)
+        touching[c["i"][live]] = True
+        touching[c["j"][live]] = True
+        free = ids[~touching[ids] & b.dynamic[ids]]
+        b.vel[free] = 0.0
+        b.angvel[free] = 0.0
+        return int(free.size)
+
+    def reapproach(self, dz: float, length: float, n_steps: int) -> Point:
+        """Approach the wall's position again from the current state (m, steps; the sign of
+        ``dz`` says the direction of the point: + lifting, - yield); returns the
+        :class:`Point`.
+
+        The free released modules are stopped (:meth:`stop_free_released`); the wall backs
+        off by ``length`` against the point's direction at ``approach.speed``, the
+        structure relaxes (coarse tolerances), and the wall creeps back over ``length`` in
+        ``n_steps`` steps, then fine relaxation and the average, as the final approach of
+        :meth:`increment`. ``dH`` ends where it started. Every sliding contact slips back
+        and then forward by ``length``, far more than its slip length, so a point whose
+        friction an impact or the ringing of the fast move left inside the cones ends at
+        the limit state of its direction again, for a fraction of an increment's cost.
+        """
+        a = self.approach
+        s = 1.0 if dz >= 0 else -1.0
+        n0 = self.steps
+        self.stop_free_released()
+        self.move(-s * length)
+        self.relax(10.0 * a.unbalanced_tol, 10.0 * a.force_rtol)
+        self.mark_reference()
+        self.creep_move(s * length, int(n_steps))
+        _, ok, ub = self.relax(a.unbalanced_tol, a.force_rtol)
+        f = self.average()
+        return Point(self.dH, f, self.steps - n0, ok, ub)
 
     def _remove(self, ids: np.ndarray) -> None:
         """Take bodies out of the mechanics in place: kinematic, at rest, radius 0."""
@@ -536,12 +584,7 @@ class QuasiStaticDriver:
         n0 = self.steps
         if dz < 0:
             f0, u0 = self.wall_force(), self.sim.elastic_energy()
-        travel = dz - s * creep if abs(dz) > creep else 0.0
-        if a.lead_fraction > 0.0 and travel != 0.0:
-            lead = travel * a.lead_fraction
-            self.move(lead, max(1, int(math.ceil(abs(lead) / (a.lead_speed * self.sim.dt)))))
-            travel -= lead
-        self.move(travel)
+        self.move(dz - s * creep if abs(dz) > creep else 0.0)
         self.relax(10.0 * a.unbalanced_tol, 10.0 * a.force_rtol)
         self.mark_reference()
         self.creep_move(s * creep, self.creep_steps)

@@ -13,6 +13,7 @@ from catomenv.config import configs_dir, load_config
 from catomenv.errors import ConfigError
 from catomenv.measure.adaptive import Refinement
 from catomenv.measure.quasistatic import analytic_columns, driver_from_config, run_program
+from catomenv.physics import RECONNECT_RELEASE
 
 R = 65e-6
 TAU = 16e-12
@@ -67,7 +68,11 @@ def test_a_friction_lock_of_the_fast_program_is_flagged_and_refined_to_the_slow_
         assert h0[3] > tol  # the friction deficit of the first setting flags it
         assert p.status == "refined" and p.level >= 1 and p.estimate <= tol
         assert abs(p.force / ref.force - 1.0) <= tol
-        assert p.settings["creep_s0"] > 0.2 and p.settings["speed_m_per_s"] < 0.05
+        # a longer final approach gave it: a re-approach of the end state over 3 creep
+        # lengths, or a slower re-measurement of the increment
+        assert p.settings["creep_s0"] > 0.2
+        if not p.settings["reapproach"]:
+            assert p.settings["speed_m_per_s"] < 0.05
         assert p.steps > h0[2]  # the refinement's cost is counted
 
 
@@ -134,36 +139,38 @@ def test_refinement_settings_are_validated_and_slow_down():
 
 # ---------------------------------------------------------------- what refinement costs
 def test_an_indeterminate_point_does_not_spend_the_whole_budget():
-    """The straight pump column with the default refinement (4 levels, 40x budget): one
-    slower setting reproduces the force and the unmobilised friction and the range stays
-    wide, so the point is called indeterminate there instead of after all four levels
-    (which cost 17x the first measurement before)."""
+    """The straight pump column with the default refinement (4 levels, 40x budget): a
+    re-approach of the end state reproduces the force without mobilising friction (so no
+    second one is tried), one slower re-measurement reproduces the force and the
+    unmobilised friction and the range stays wide, so the point is called indeterminate
+    there instead of after all four levels (which cost 17x the first measurement)."""
     cfg = _pump4(**{"program.dH_end_r": 0.0, "program.n_points": 1,
                     "program.max_refinements": 4})  # fmt: skip
     (straight,) = run_program(cfg).lifting
     assert straight.status == "indeterminate" and math.isnan(straight.force)
-    assert straight.level == 1
-    assert straight.steps <= 3 * straight.history[0][2]
+    assert straight.level == 2 and straight.settings["reapproach"] == 0
+    assert straight.steps <= 4 * straight.history[0][2]
     d = straight.diagnostics
     assert not d.unique and d.range_hi_N - d.range_lo_N > 0.01 * straight.measured
 
 
-def test_a_lattice_point_whose_range_is_open_below_stops_after_one_slower_setting():
+def test_a_lattice_point_whose_range_is_open_below_stops_after_one_reapproach():
     """Fig. 8 (8x2, mu = 0.2) at dH = 2r: pinched modules hold a self-stress that friction
     carries at any size and that lowers the wall force, so the contact set has no lifting
-    limit state. Two successive settings that both end with the range open below say
-    indeterminate (it took 3 levels, 25x the first cost, before), although the two
-    settings' forces differ."""
+    limit state. The first setting and a re-approach of its end state both end with the
+    range open below: indeterminate, for a third of the first cost (a slower
+    re-measurement took 1.6x the first cost, three of them 25x, before)."""
     cfg = load_config(configs_dir() / "square_8x2_single.yaml").with_overrides(
         {"module.E": 200e6, "program.kind": "lifting", "program.dH_start_r": 1.6,
          "program.dH_end_r": 2.0, "program.n_points": 2})  # fmt: skip
     before, lattice = run_program(cfg).lifting
     assert before.status == "converged"
     assert lattice.status == "indeterminate" and lattice.level == 1
+    assert lattice.settings["reapproach"] == 1
     assert [h[4] for h in lattice.history] == [math.inf, math.inf]  # open at both settings
     assert lattice.diagnostics.range_lo_N == -math.inf
-    assert abs(lattice.history[1][1] / lattice.history[0][1] - 1.0) > 0.01  # they differ
-    assert lattice.steps <= 4 * lattice.history[0][2]
+    assert lattice.history[0][3] > 0.01  # flagged: friction not mobilised
+    assert lattice.steps <= 1.5 * lattice.history[0][2]
 
 
 def test_a_strut_lock_is_refined_not_called_indeterminate():
@@ -181,6 +188,9 @@ def test_a_strut_lock_is_refined_not_called_indeterminate():
     assert lock.history[0][1] > 2.0 * eq1  # the lock
     assert lock.history[0][4] == math.inf and lock.history[1][4] == math.inf
     assert lock.status == "refined" and lock.level == 2
+    # no re-approach of the end state was tried: an unbounded range is a self-stress the
+    # increment's path set, only a slower increment undoes it
+    assert [h[0] for h in lock.history] == [0, 1, 2] and lock.settings["reapproach"] == 0
     assert abs(lock.force / eq1 - 1.0) < 1e-3
     h = lock.history[-1]
     assert h[3] <= 0.01 and h[4] <= 0.01  # accepted on clean diagnostics
@@ -191,16 +201,17 @@ def test_a_strut_lock_is_refined_not_called_indeterminate():
 def test_a_frozen_deficit_stops_the_refinement_with_status_budget():
     """The shipped pump (mu = 0.04) at the straight column: a pair of counter-rotating
     modules sticks (3.8 % of the wall force of friction not mobilised) and a slower
-    setting reproduces the force and that friction exactly. Re-measuring the increment
-    cannot release it, so the refinement stops after one level (four before, 9x the
-    cost) and the point is not certified: budget, with the deficit as its estimate."""
+    setting reproduces the force and that friction exactly (so does a re-approach before
+    it). Re-measuring the increment cannot release it, so the refinement stops after one
+    slower level (four before, 9x the cost) and the point is not certified: budget, with
+    the deficit as its estimate."""
     cfg = load_config(configs_dir() / "pump_nz4.yaml").with_overrides(
         {"program.dH_end_r": 0.0, "program.n_points": 1})
     (p,) = run_program(cfg).lifting
-    assert p.status == "budget" and p.level == 1
-    d0, d1 = p.history[0][3], p.history[1][3]
+    assert p.status == "budget" and p.level == 2 and p.settings["reapproach"] == 0
+    d0, d1 = p.history[0][3], p.history[2][3]
     assert d1 > 0.01 and abs(d1 - d0) <= 0.01 * d1
-    assert abs(p.history[1][1] / p.history[0][1] - 1.0) <= 0.01
+    assert abs(p.history[2][1] / p.history[0][1] - 1.0) <= 0.01
     assert p.estimate >= d1 and np.isfinite(p.force)
 
 
@@ -253,3 +264,54 @@ def test_a_released_module_that_did_not_slip_is_not_counted_as_unmobilised_frict
     drv.released[:] = True
     t = contact_table(drv)
     assert not np.any(t["considered"] & frictional)
+
+
+# ------------------------------------------------- impacts of drifting released modules
+def test_a_released_module_that_touches_nothing_is_stopped_and_one_that_touches_is_not():
+    """A free sphere keeps its velocity (no force, so no local damping): the refinement
+    brings it to rest, the quasi-static limit of its motion; a released module still in
+    contact, and every other body, keep theirs."""
+    cfg = load_config(configs_dir() / "square_4x1_single.yaml")
+    drv = driver_from_config(cfg)
+    drv.sim.step(100)
+    b = drv.sim.bodies
+    act = drv.scene.active_ids
+    drv.released[:2] = True  # as check_deactivation does: torque 0, weak bonds broken
+    b.reconnect[act[:2]] = RECONNECT_RELEASE
+    drv.sim.set_torque(act[:2], (0.0, 0.0, 0.0))
+    drv.sim.step(2)
+    b.pos[act[0]] += np.array([0.0, 50 * R, 0.0])  # far from everything: free flight
+    b.vel[act[0]] = 1e-3
+    b.angvel[act[0]] = 10.0
+    drv.sim.step(1)  # the contact list of the new positions
+    before, spin = b.vel.copy(), b.angvel.copy()
+    assert np.all(before[act[0]] == 1e-3) and np.any(before[act[1]] != 0.0)
+    assert drv.stop_free_released() == 1
+    assert not b.vel[act[0]].any() and not b.angvel[act[0]].any()
+    assert np.array_equal(b.angvel[act[1]], spin[act[1]])
+    others = np.ones(b.n, dtype=bool)
+    others[act[0]] = False
+    assert np.array_equal(b.vel[others], before[others])
+    drv.released[:] = False
+    assert drv.stop_free_released() == 0
+
+
+def test_an_impact_lock_after_deactivation_is_refined_by_one_reapproach():
+    """Fig. 8 (8x2, mu = 0.2, 200 MPa) after the first deactivation: released modules
+    drift through the windows at the speed they came free with and hit the frames; the
+    fast program's points at 3.6 r and 3.8 r end with the pushed contacts inside their
+    cones, 5-15 % above Eq. (1). One re-approach of the end state (the drifting modules
+    stopped, the wall backed off and crept back over 3 final approaches) gives Eq. (1)
+    within 1e-3 for less than half the cost of the first measurement; before it took two
+    or three 4x and 16x slower re-measurements (7-25x the first cost)."""
+    cfg = load_config(configs_dir() / "square_8x2_single.yaml").with_overrides(
+        {"module.E": 200e6, "program.kind": "lifting", "program.dH_start_r": 3.4,
+         "program.dH_end_r": 3.8, "program.n_points": 3})  # fmt: skip
+    pts = run_program(cfg).lifting[1:]
+    for p in pts:
+        eq1 = an.square_force(p.dH, R, TAU, 8, 2, 0.2, 1, 1)
+        h0 = p.history[0]
+        assert h0[1] > 1.05 * eq1 and h0[3] > 0.05  # the lock, and the deficit that flags it
+        assert p.status == "refined" and p.level == 1 and p.settings["reapproach"] == 1
+        assert abs(p.force / eq1 - 1.0) < 1e-3 and p.estimate <= 0.01
+        assert p.steps - h0[2] < 0.5 * h0[2]
