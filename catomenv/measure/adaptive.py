@@ -262,9 +262,10 @@ def measure_point(drv, dz: float, refinement: Refinement | None = None):
         # set has an equilibrium range unbounded on the side away from the limit state (a
         # strut: a self-stress set by the increment's path that only a slower increment
         # undoes); given up after one that reproduced the previous force without
-        # mobilising friction, or ended unbounded. Two successive settings (re-approach or
-        # increment) that end in a contact set without a limit state make the point
-        # indeterminate (the lattice positions of Fig. 8: pinched modules)
+        # mobilising friction, or ended unbounded on the other side. Two successive
+        # settings (re-approach or increment) that end in a contact set without a limit
+        # state make the point indeterminate (the lattice positions of Fig. 8: pinched
+        # modules)
         length = ref.back_creeps * drv.creep
         prev = p.force
         tries = ref.reapproaches
@@ -289,6 +290,9 @@ def measure_point(drv, dz: float, refinement: Refinement | None = None):
                 status, estimate, done = "indeterminate", abs(q.force - prev) / max(
                     abs(q.force), floor), True  # fmt: skip
                 break
+            if opened[-1]:
+                prev = q.force
+                continue  # a second one tells whether the contact set stays without one
             same = abs(q.force - prev) <= tol * max(abs(q.force), floor)
             if same or not math.isfinite(dq.range_width(q.force, floor)) or _jam(q, dq, tol, floor):
                 break
