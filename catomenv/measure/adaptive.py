@@ -2,20 +2,40 @@
 saying why not (Sec. 4.1, Fig. 7, with per-point refinement).
 
 :func:`measure_point` is the API: it measures one increment of the loading program with
-the driver's settings, reads the point's diagnostics (:mod:`catomenv.measure.diagnose`)
-and, where they say the force may not be the quasi-static one (friction not mobilised
-where the mechanism slides, the relaxation not converged, or more than one equilibrium),
-re-measures the same increment from the same starting state with slower settings
-(:meth:`Refinement.approach`: a slower move, a longer and slower final approach, tighter
-equilibrium tolerances) until two successive settings agree within the tolerance, or the
-levels or the step budget run out. Points whose diagnostics are clean are not
-re-measured: the easy cases cost one increment plus the diagnostics.
+the driver's settings and reads the point's diagnostics (:mod:`catomenv.measure.diagnose`).
+Points whose diagnostics are clean are not re-measured: the easy cases cost one increment
+plus the diagnostics (about 1-2 % of it), bit for bit the fixed program's force. Where the
+diagnostics say the force may not be the quasi-static one (friction not mobilised where
+the mechanism slides, the relaxation not converged, or more than one equilibrium):
+
+1. **re-approach** (:meth:`QuasiStaticDriver.reapproach`, up to ``reapproaches`` times):
+   from the point's end state, the released modules that touch nothing are stopped, the
+   wall backs off by ``back_creeps`` final approaches and creeps back, at about a third
+   of an increment's cost. Accepted on clean diagnostics only. This is what most flagged
+   points need: in Fig. 8 after the first deactivation the released modules (free
+   spheres) drift through the windows at the speed they came free with -- the local
+   damping acts on forces, and none acts on them -- and hit the frames; each impact rings
+   the structure and leaves the pushed contacts at 0.1-0.8 of mu Fn, +3..17 % on the
+   lifting force. One re-approach with them stopped gives Eq. (1) within 1e-4 (measured
+   on 33 such points at 200 MPa; without stopping them about half of the re-approaches
+   were hit again). Skipped where nothing touches the wall or the equilibrium range is
+   unbounded away from the limit state (a strut: a self-stress the increment's path set);
+   given up after one that reproduced the force without mobilising friction;
+2. **slower re-measurements** of the same increment from the same starting state
+   (:meth:`Refinement.approach`: a slower move, a longer and slower final approach, tighter
+   equilibrium tolerances; the drifting released modules stopped at the start), until two
+   successive settings agree within the tolerance, or the levels or the step budget run
+   out (the held-out 4x2 square's strut at 3.3 r goes to Eq. (1) at the second).
+
+Two successive settings (re-approaches included) that end in a contact set without a limit
+state make a point indeterminate (:func:`limit_open`; the lattice positions of Fig. 8).
 
 Status of a point (:data:`STATUSES`):
 
 * ``converged`` -- clean diagnostics at the first setting (estimate: the friction deficit);
-* ``refined`` -- re-measured; the last two settings agree within the tolerance (estimate:
-  their relative difference);
+* ``refined`` -- re-approached or re-measured, with clean diagnostics at the last setting
+  (estimate: its friction deficit, plus the distance to the range's limit end where the
+  range is wider than the tolerance);
 * ``indeterminate`` -- the settings do not agree and the final contact set admits a range
   of equilibrium wall forces wider than the tolerance (a point inside a friction cone, as
   at the straight pump column): the force depends on the loading path, and ``force`` is
@@ -48,9 +68,11 @@ class Refinement:
 
     ``tolerance`` (-): two successive settings agree when their forces differ by at most
     ``tolerance * max(|F|, tau/r)``; the diagnostics trigger a refinement when the
-    friction deficit or the equilibrium range exceeds it. ``max_levels``: refinement
-    levels after the first measurement. ``budget`` (-): the point's steps may not exceed
-    ``budget`` times those of its first measurement. Level k multiplies the move speed by
+    friction deficit or the equilibrium range exceeds it. ``reapproaches``: re-approaches
+    of the end state first (the j-th, j = 0, 1, ..., over ``back_creeps`` final approaches
+    in ``creep_steps * creep_factor**j`` steps). ``max_levels``: slower re-measurements
+    after them. ``budget`` (-): the point's steps may not exceed ``budget`` times those of
+    its first measurement. Re-measurement level k multiplies the move speed by
     ``speed_factor**k``, the final approach's length and steps by ``creep_factor**k`` and
     the equilibrium tolerances by ``tol_factor**k``.
     """

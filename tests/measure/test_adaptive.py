@@ -307,11 +307,23 @@ def test_an_impact_lock_after_deactivation_is_refined_by_one_reapproach():
     cfg = load_config(configs_dir() / "square_8x2_single.yaml").with_overrides(
         {"module.E": 200e6, "program.kind": "lifting", "program.dH_start_r": 3.4,
          "program.dH_end_r": 3.8, "program.n_points": 3})  # fmt: skip
-    pts = run_program(cfg).lifting[1:]
-    for p in pts:
+    drifting = []
+
+    def free_released_speeds(drv, point, kind, k):
+        b = drv.sim.bodies
+        c = drv.sim.contacts()
+        touching = np.zeros(b.n, dtype=bool)
+        touching[c["i"][c["fn"] > 0]] = touching[c["j"][c["fn"] > 0]] = True
+        ids = drv.scene.active_ids[drv.released]
+        drifting.append(np.linalg.norm(b.vel[ids[~touching[ids]]], axis=1))
+
+    pts = run_program(cfg, on_point=free_released_speeds).lifting[1:]
+    for p, v in zip(pts, drifting[1:]):
         eq1 = an.square_force(p.dH, R, TAU, 8, 2, 0.2, 1, 1)
         h0 = p.history[0]
         assert h0[1] > 1.05 * eq1 and h0[3] > 0.05  # the lock, and the deficit that flags it
         assert p.status == "refined" and p.level == 1 and p.settings["reapproach"] == 1
-        assert abs(p.force / eq1 - 1.0) < 1e-3 and p.estimate <= 0.01
+        # (without stopping the drifting modules: 1.1e-3 off at 3.8 r)
+        assert abs(p.force / eq1 - 1.0) < 3e-4 and p.estimate <= 0.01
         assert p.steps - h0[2] < 0.5 * h0[2]
+        assert v.size > 0 and not v.any()  # released modules in free flight, at rest
