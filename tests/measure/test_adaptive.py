@@ -132,7 +132,7 @@ def test_refinement_settings_are_validated_and_slow_down():
     assert a2.creep_steps == 4 * base.creep_steps
     assert ref.approach(base, 0) is base
     for bad in ({"tolerance": 0.0}, {"tolerance": 2.0}, {"max_levels": -1}, {"budget": 0.5},
-                {"speed_factor": 1.5}):  # fmt: skip
+                {"speed_factor": 1.5}, {"reapproaches": -1}, {"back_creeps": 0.5}):  # fmt: skip
         with pytest.raises(ConfigError):
             dataclasses.replace(ref, **bad)
 

@@ -65,6 +65,7 @@ BAD_FIELDS = {
     ("program", "creep_profile"): ["cubic", 1],
     ("program", "deactivation"): ["delete", 0],
     ("program", "tolerance"): [-0.01, 1.5, math.nan],
+    ("program", "reapproaches"): [-1, 21, 1.5],
     ("program", "max_refinements"): [-1, 21, 1.5],
     ("program", "refine_budget"): [0.5, 1e7],
 }
