@@ -48,8 +48,9 @@ def add_arguments(p):
         default=None,
         metavar="TOL",
         help="relative force tolerance of every point (program.tolerance, default 0.01): "
-        "points whose diagnostics are not clean are re-measured with slower settings until "
-        "two agree within TOL; 0 runs the fixed program without diagnostics",
+        "points whose diagnostics are not clean are re-approached from their end state "
+        "and, where that is not enough, re-measured with slower settings until two agree "
+        "within TOL; 0 runs the fixed program without diagnostics",
     )
     p.add_argument(
         "--select-fidelity",
