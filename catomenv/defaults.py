@@ -190,6 +190,10 @@ REFINEMENT = {
     # re-approach of a flagged point's end state: the wall backs off this many final
     # approaches (creep lengths) and creeps back over them (catomenv.measure.adaptive)
     "back_creeps": _real(3.0, 1.0, 1000.0),
+    # ... accepted when its diagnostics are clean at this fraction of the tolerance: the
+    # friction deficit bounds the force error only to order one (Fig. 8, yield at 7.2 r:
+    # a re-approach with deficit 0.77 % was 3.2 % off Eq. (1), the slower increment 0.5 %)
+    "reapproach_tol_factor": _real(0.25, 0.0, 1.0, lo_open=True),
 }
 #: thresholds of the per-point diagnostics (catomenv.measure.diagnose, .equilibrium):
 #: a frictional contact with |Fs|/(mu Fn) >= 1 - sliding_tol slides; contacts with

@@ -11,7 +11,8 @@ the mechanism slides, the relaxation not converged, or more than one equilibrium
 1. **re-approach** (:meth:`QuasiStaticDriver.reapproach`, up to ``reapproaches`` times):
    from the point's end state, the released modules that touch nothing are stopped, the
    wall backs off by ``back_creeps`` final approaches and creeps back, at about a third
-   of an increment's cost. Accepted on clean diagnostics only. This is what most flagged
+   of an increment's cost. Accepted on diagnostics clean at a quarter of the tolerance
+   (the deficit bounds the error only to order one). This is what most flagged
    points need: in Fig. 8 after the first deactivation the released modules (free
    spheres) drift through the windows at the speed they came free with -- the local
    damping acts on forces, and none acts on them -- and hit the frames; each impact rings
@@ -70,7 +71,8 @@ class Refinement:
     ``tolerance * max(|F|, tau/r)``; the diagnostics trigger a refinement when the
     friction deficit or the equilibrium range exceeds it. ``reapproaches``: re-approaches
     of the end state first (the j-th, j = 0, 1, ..., over ``back_creeps`` final approaches
-    in ``creep_steps * creep_factor**j`` steps). ``max_levels``: slower re-measurements
+    in ``creep_steps * creep_factor**j`` steps), accepted when clean at
+    ``reapproach_tol_factor * tolerance``. ``max_levels``: slower re-measurements
     after them. ``budget`` (-): the point's steps may not exceed ``budget`` times those of
     its first measurement. Re-measurement level k multiplies the move speed by
     ``speed_factor**k``, the final approach's length and steps by ``creep_factor**k`` and
@@ -85,6 +87,7 @@ class Refinement:
     tol_factor: float = REFINEMENT["tol_factor"].default
     reapproaches: int = PROGRAM["reapproaches"].default
     back_creeps: float = REFINEMENT["back_creeps"].default
+    reapproach_tol_factor: float = REFINEMENT["reapproach_tol_factor"].default
 
     def __post_init__(self):
         PROGRAM["tolerance"].check("tolerance", self.tolerance)
@@ -304,7 +307,7 @@ def measure_point(drv, dz: float, refinement: Refinement | None = None):
                            "creep_steps": int(round(base.creep_steps * ref.creep_factor**j)),
                            "reapproach": 1})  # fmt: skip
             estimate = dq.friction_deficit
-            clean = clean_estimate(q.force, dq, tol, floor, lifting)
+            clean = clean_estimate(q.force, dq, tol * ref.reapproach_tol_factor, floor, lifting)
             if clean is not None:
                 status, estimate, done = "refined", clean, True
                 break

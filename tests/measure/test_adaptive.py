@@ -306,7 +306,10 @@ def test_an_impact_lock_after_deactivation_is_refined_by_one_reapproach():
     or three 4x and 16x slower re-measurements (7-25x the first cost)."""
     cfg = load_config(configs_dir() / "square_8x2_single.yaml").with_overrides(
         {"module.E": 200e6, "program.kind": "lifting", "program.dH_start_r": 3.4,
-         "program.dH_end_r": 3.8, "program.n_points": 3})  # fmt: skip
+         "program.dH_end_r": 3.8, "program.n_points": 3,
+         # re-approaches only: the first point, the 45 deg contact at 3.4 r after one
+         # 3.4 r long increment, would take 1 M steps of slower re-measurements
+         "program.max_refinements": 0})  # fmt: skip
     drifting = []
 
     def free_released_speeds(drv, point, kind, k):
