@@ -17,9 +17,11 @@ the mechanism slides, the relaxation not converged, or more than one equilibrium
    spheres) drift through the windows at the speed they came free with -- the local
    damping acts on forces, and none acts on them -- and hit the frames; each impact rings
    the structure and leaves the pushed contacts at 0.1-0.8 of mu Fn, +3..17 % on the
-   lifting force. One re-approach with them stopped gives Eq. (1) within 1e-4 (measured
-   on 33 such points at 200 MPa; without stopping them about half of the re-approaches
-   were hit again). Skipped where nothing touches the wall or the equilibrium range is
+   lifting force. One re-approach with them stopped gave Eq. (1) within 2e-4 at five
+   such points (3.6-4.8 r; without stopping them two or three of the five were hit
+   again); in the whole 200 MPa curve 31 of the 33 refined points were refined by
+   re-approaches (median 2e-4 from Eq. (1) after the first deactivation). Skipped where
+   nothing touches the wall or the equilibrium range is
    unbounded away from the limit state (a strut: a self-stress the increment's path set);
    given up after one that reproduced the force without mobilising friction;
 2. **slower re-measurements** of the same increment from the same starting state
