@@ -21,8 +21,8 @@ def bare_steps(nsteps, B, C, P, S, R, p):
     for the bare law). Returns the number of steps."""
     for _ in range(nsteps):
         contact_forces(
-            C, P, B.pos, B.vel, B.angvel, B.quat, B.radius, B.contact_force, B.contact_torque,
-            p.dt,
+            C.n, C.ids, C.meta, C.state, P.values, B.pos, B.vel, B.angvel, B.quat, B.radius,
+            B.contact_force, B.contact_torque, p.dt,
         )  # fmt: skip
         integrate(B, C.pos_build, R, p)
     return nsteps

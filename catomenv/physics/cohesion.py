@@ -37,22 +37,24 @@ NO_NEIGHBOUR = -(2**62)
 
 
 @njit(**EXACT)
-def max_neighbour_index(C, role, index, maxidx):
+def max_neighbour_index(act, n_act, ids, meta, role, index, maxidx):
     """Highest index among all live neighbours of every ACTIVE body (Sec. 3.3), in maxidx.
 
-    Only the rows in ``C.act`` (those with an active body) are visited; bodies with no
-    live neighbour get NO_NEIGHBOUR.
+    Only the rows in ``act[:n_act]`` (those with an active body; Contacts.act) are visited;
+    bodies with no live neighbour get NO_NEIGHBOUR. The arrays are those of
+    :class:`catomenv.physics.groups.Contacts`, passed one by one (cheaper to call than the
+    group, see :func:`catomenv.physics.contact.contact_forces`).
     """
-    for a in range(C.n_act):
-        k = C.act[a]
-        maxidx[C.ids[k, ID_I]] = NO_NEIGHBOUR
-        maxidx[C.ids[k, ID_J]] = NO_NEIGHBOUR
-    for a in range(C.n_act):
-        k = C.act[a]
-        if C.meta[k, M_FLAGS] & F_LIVE == 0:
+    for a in range(n_act):
+        k = act[a]
+        maxidx[ids[k, ID_I]] = NO_NEIGHBOUR
+        maxidx[ids[k, ID_J]] = NO_NEIGHBOUR
+    for a in range(n_act):
+        k = act[a]
+        if meta[k, M_FLAGS] & F_LIVE == 0:
             continue
-        i = C.ids[k, ID_I]
-        j = C.ids[k, ID_J]
+        i = ids[k, ID_I]
+        j = ids[k, ID_J]
         if role[i] == _ACTIVE and index[j] > maxidx[i]:
             maxidx[i] = index[j]
         if role[j] == _ACTIVE and index[i] > maxidx[j]:
@@ -87,13 +89,13 @@ def rule_kind(pk, cur, act_i, act_j, rec_i, rec_j, idx_i, idx_j, max_i, max_j):
 
 
 @njit(**EXACT_INLINE)
-def wanted_bond(k, C, role, index, reconnect, maxidx):
+def wanted_bond(k, ids, meta, role, index, reconnect, maxidx):
     """:func:`rule_kind` of contact row k (bond kind it should have, -1 = keep)."""
-    i = C.ids[k, ID_I]
-    j = C.ids[k, ID_J]
+    i = ids[k, ID_I]
+    j = ids[k, ID_J]
     return rule_kind(
-        C.meta[k, M_PAIRKIND],
-        C.meta[k, M_KIND],
+        meta[k, M_PAIRKIND],
+        meta[k, M_KIND],
         role[i] == _ACTIVE,
         role[j] == _ACTIVE,
         reconnect[i],
@@ -106,51 +108,51 @@ def wanted_bond(k, C, role, index, reconnect, maxidx):
 
 
 @njit(**EXACT_INLINE)
-def set_bond(k, kind, C, quat):
+def set_bond(k, kind, ids, meta, state, quat):
     """Bond contact k (:func:`catomenv.physics.contact.make_bond`) unless its cohesion was
     broken by strength (cohesionBroken, latched until the interaction is erased).
     Returns whether the bond was made."""
-    if C.meta[k, M_FLAGS] & F_BROKEN:
+    if meta[k, M_FLAGS] & F_BROKEN:
         return False
-    make_bond(k, kind, C, quat)
+    make_bond(k, kind, ids, meta, state, quat)
     return True
 
 
 @njit(**EXACT_INLINE)
-def release_bond(k, C):
+def release_bond(k, meta, state):
     """SetBreakingState without the cohesionBroken latch: adhesion off, moments off."""
-    C.meta[k, M_KIND] = _NO_BOND
+    meta[k, M_KIND] = _NO_BOND
     for c in range(3):
-        C.state[k, BD_MB + c] = 0.0
-    C.state[k, BD_MT] = 0.0
+        state[k, BD_MB + c] = 0.0
+    state[k, BD_MT] = 0.0
 
 
 @njit(**EXACT)
-def change_bond(k, want, C, quat):
+def change_bond(k, want, ids, meta, state, quat):
     """Give live contact k the bond kind ``want`` != its current one (release the old
     bond first, :func:`release_bond`; a new bond is not made if cohesion was broken by
     strength, :func:`set_bond`). A real call: it runs only when the rule changes a bond."""
-    if C.meta[k, M_KIND] != _NO_BOND:
-        release_bond(k, C)
+    if meta[k, M_KIND] != _NO_BOND:
+        release_bond(k, meta, state)
     if want != _NO_BOND:
-        set_bond(k, want, C, quat)
+        set_bond(k, want, ids, meta, state, quat)
 
 
 @njit(**EXACT_INLINE)
-def apply_rule(k, C, role, index, reconnect, maxidx, quat):
+def apply_rule(k, ids, meta, state, role, index, reconnect, maxidx, quat):
     """Apply the Sec. 3.3 rule to live contact k: create, keep or break its bond."""
-    want = wanted_bond(k, C, role, index, reconnect, maxidx)
-    if want < 0 or want == C.meta[k, M_KIND]:
+    want = wanted_bond(k, ids, meta, role, index, reconnect, maxidx)
+    if want < 0 or want == meta[k, M_KIND]:
         return
-    change_bond(k, want, C, quat)
+    change_bond(k, want, ids, meta, state, quat)
 
 
 @njit(**EXACT)
-def rule_pass(C, role, index, reconnect, maxidx, quat):
-    """:func:`apply_rule` on every live row listed in ``C.act`` (after
+def rule_pass(act, n_act, ids, meta, state, role, index, reconnect, maxidx, quat):
+    """:func:`apply_rule` on every live row listed in ``act[:n_act]`` (after
     :func:`max_neighbour_index`)."""
-    for a in range(C.n_act):
-        k = C.act[a]
-        if C.meta[k, M_FLAGS] & F_LIVE == 0:
+    for a in range(n_act):
+        k = act[a]
+        if meta[k, M_FLAGS] & F_LIVE == 0:
             continue
-        apply_rule(k, C, role, index, reconnect, maxidx, quat)
+        apply_rule(k, ids, meta, state, role, index, reconnect, maxidx, quat)

@@ -306,7 +306,7 @@ def contact_loads(fn, fsx, fsy, fsz, nx, ny, nz, mx, my, mz, r1, r2, un):
 
 # ---------------------------------------------------------------------- one row's state
 @njit(**ARR)
-def init_rotations(k, i, j, quat, C):
+def init_rotations(k, i, j, quat, state):
     """ScGeom6D::initRotations: store conj(q1) * q2 so that delta = q1 * q0 * conj(q2)."""
     w, x, y, z = qmul(
         quat[i, 0],
@@ -318,7 +318,7 @@ def init_rotations(k, i, j, quat, C):
         quat[j, 2],
         quat[j, 3],
     )
-    bd = C.state
+    bd = state
     bd[k, BD_Q0] = w
     bd[k, BD_Q0 + 1] = x
     bd[k, BD_Q0 + 2] = y
@@ -326,12 +326,13 @@ def init_rotations(k, i, j, quat, C):
 
 
 @njit(**ARR)
-def row_elastic_energy(k, C, P):
-    """Elastic energy stored in contact row k, J (:func:`elastic_energy_terms`)."""
-    st = C.state
-    bd = C.state
-    v = P.values
-    c = C.ids[k, ID_CLS]
+def row_elastic_energy(k, ids, state, values):
+    """Elastic energy stored in contact row k, J (:func:`elastic_energy_terms`); the arrays
+    of :class:`catomenv.physics.groups.Contacts` (ids, state) and PairTable.values."""
+    st = state
+    bd = state
+    v = values
+    c = ids[k, ID_CLS]
     fs2 = st[k, ST_FS] ** 2 + st[k, ST_FS + 1] ** 2 + st[k, ST_FS + 2] ** 2
     mb2 = bd[k, BD_MB] ** 2 + bd[k, BD_MB + 1] ** 2 + bd[k, BD_MB + 2] ** 2
     return elastic_energy_terms(
@@ -341,24 +342,24 @@ def row_elastic_energy(k, C, P):
 
 
 @njit(**ARR)
-def clear_contact(k, C):
+def clear_contact(k, meta, state):
     """Erase interaction k (Yade: Law2 returns false): no force, no bond, flags cleared."""
-    C.meta[k, M_FLAGS] = 0
-    C.meta[k, M_KIND] = _NO_BOND
+    meta[k, M_FLAGS] = 0
+    meta[k, M_KIND] = _NO_BOND
     for c in range(3):
-        C.state[k, ST_FS + c] = 0.0
-    C.state[k, ST_FN] = 0.0
+        state[k, ST_FS + c] = 0.0
+    state[k, ST_FN] = 0.0
     for c in range(3):
-        C.state[k, BD_MB + c] = 0.0
-    C.state[k, BD_MT] = 0.0
+        state[k, BD_MB + c] = 0.0
+    state[k, BD_MT] = 0.0
 
 
 @njit(**ARR)
-def start_contact(k, nx, ny, nz, C):
+def start_contact(k, nx, ny, nz, meta, state):
     """A fresh interaction: shear force zeroed, previous normal = current normal."""
-    C.meta[k, M_FLAGS] = F_LIVE
-    C.meta[k, M_KIND] = _NO_BOND
-    st = C.state
+    meta[k, M_FLAGS] = F_LIVE
+    meta[k, M_KIND] = _NO_BOND
+    st = state
     st[k, ST_FS] = 0.0
     st[k, ST_FS + 1] = 0.0
     st[k, ST_FS + 2] = 0.0
@@ -368,7 +369,7 @@ def start_contact(k, nx, ny, nz, C):
 
 
 @njit(**ARR)
-def erase_contact(k, un, C, P):
+def erase_contact(k, un, ids, meta, state, values):
     """Law2 erases k (-Fn > normalAdhesion); returns the elastic energy lost, J.
 
     The springs' energy of the last step is lost (shear, moments: :func:`elastic_energy_terms`
@@ -378,29 +379,29 @@ def erase_contact(k, un, C, P):
     any more). An unbonded contact that separates gives its normal energy back to the
     bodies (no loss).
     """
-    st = C.state
-    if C.meta[k, M_KIND] != _NO_BOND:
-        loss = row_elastic_energy(k, C, P) + 0.5 * st[k, ST_FN] * (un - st[k, ST_UN])
+    st = state
+    if meta[k, M_KIND] != _NO_BOND:
+        loss = row_elastic_energy(k, ids, state, values) + 0.5 * st[k, ST_FN] * (un - st[k, ST_UN])
     else:
-        v = P.values
-        c = C.ids[k, ID_CLS]
+        v = values
+        c = ids[k, ID_CLS]
         fs2 = st[k, ST_FS] ** 2 + st[k, ST_FS + 1] ** 2 + st[k, ST_FS + 2] ** 2
         mb2 = st[k, BD_MB] ** 2 + st[k, BD_MB + 1] ** 2 + st[k, BD_MB + 2] ** 2
         loss = elastic_energy_terms(
             0.0, fs2, mb2, st[k, BD_MT], 0.0, v[c, PT_IKS], v[c, PT_IKR], v[c, PT_IKTW]
         )
-    clear_contact(k, C)
-    C.state[k, ST_UN] = un
+    clear_contact(k, meta, state)
+    state[k, ST_UN] = un
     return loss
 
 
 @njit(**ARR)
-def make_bond(k, kind, C, quat):
+def make_bond(k, kind, ids, meta, state, quat):
     """Make contact k cohesive with ``kind`` (Ip2 with setCohesionNow/initCohesion); a
     strong bond stores the zero of its bending/twist angles (initRotations). Fs is kept."""
-    C.meta[k, M_KIND] = kind
+    meta[k, M_KIND] = kind
     if kind == _STRONG:
-        init_rotations(k, C.ids[k, ID_I], C.ids[k, ID_J], quat, C)
+        init_rotations(k, ids[k, ID_I], ids[k, ID_J], quat, state)
 
 
 @njit(**ARR)
@@ -425,7 +426,7 @@ def needs_fixed_bond(flags, kind, pair_kind, has_active):
 
 # ---------------------------------------------------------------------- the contact law
 @njit(**ARR)
-def contact_row(k, C, P, pos, vel, angvel, quat, radius, dt, fric, frac, nbreak):
+def contact_row(k, ids, m, st, v, pos, vel, angvel, quat, radius, dt, fric, frac, nbreak):
     """Law2_ScGeom6D_CohFrictPhys_CohesionMoment::go on row k, every case (fragile=True).
 
     * geometry (Ig2_Sphere_Sphere_ScGeom): n, un = R1 + R2 - |d|; a non-live row becomes
@@ -445,31 +446,28 @@ def contact_row(k, C, P, pos, vel, angvel, quat, radius, dt, fric, frac, nbreak)
     J, fracture loss J, bonds broken), so that the sums keep the row order, and returns
     (the 9 loads of :func:`contact_loads`, fric, frac, nbreak).
     """
-    i = np.uint64(C.ids[k, ID_I])  # unsigned: no negative-index wraparound code
-    j = np.uint64(C.ids[k, ID_J])
-    c = np.uint64(C.ids[k, ID_CLS])
-    v = P.values
-    st = C.state
-    bd = C.state
+    i = np.uint64(ids[k, ID_I])  # unsigned: no negative-index wraparound code
+    j = np.uint64(ids[k, ID_J])
+    c = np.uint64(ids[k, ID_CLS])
+    bd = st
     r1 = radius[i]
     r2 = radius[j]
     nx, ny, nz, dist, un = sphere_geometry(
         pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], r1, r2
     )
-    if C.meta[k, M_FLAGS] & F_LIVE == 0:
+    if m[k, M_FLAGS] & F_LIVE == 0:
         if un < 0.0:
             return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, fric, frac, nbreak
-        start_contact(k, nx, ny, nz, C)
-    m = C.meta
+        start_contact(k, nx, ny, nz, m, st)
     if needs_fixed_bond(m[k, M_FLAGS], m[k, M_KIND], m[k, M_PAIRKIND], m[k, M_ACTIVE]):
-        make_bond(k, m[k, M_PAIRKIND], C, quat)  # fixed pair: Sec. 3.3
+        make_bond(k, m[k, M_PAIRKIND], ids, m, st, quat)  # fixed pair: Sec. 3.3
     kind = m[k, M_KIND]
     fn = v[c, PT_KN] * un
     adh_n = v[c, PT_ADHN] if kind != _NO_BOND else 0.0
     if -fn > adh_n:
         if kind != _NO_BOND:
             nbreak += 1
-        frac += erase_contact(k, un, C, P)
+        frac += erase_contact(k, un, ids, m, st, v)
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, fric, frac, nbreak
     w1x = angvel[i, 0]
     w1y = angvel[i, 1]
@@ -567,103 +565,8 @@ def contact_row(k, C, P, pos, vel, angvel, quat, radius, dt, fric, frac, nbreak)
     return f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z, fric, frac, nbreak
 
 
-@njit(**INL)
-def ordinary_row(k, i, j, c, nx, ny, nz, un, r1, r2, C, P, vel, angvel, quat, dt):
-    """The ordinary update of live row k: no new bond, no erasure, no sliding, a small
-    rotation and overlap. Straight-line code but for the strong-bond moments.
-
-    The same scalar functions as :func:`contact_row`, in the same order: Fn = kn un, Fs
-    rotated (:func:`rotate_shear`) and incremented (:func:`shear_increment` with
-    :func:`alpha_series`), the moments of a strong bond (:func:`relative_rotation`,
-    :func:`small_angle_factor`, :func:`moments_of_rotation`), the loads
-    (:func:`contact_loads`). Returns (special, the 9 loads): ``special`` is True when the
-    row needs :func:`contact_row` instead (a fixed pair to bond, -Fn > normalAdhesion,
-    |Fs| > maxFs, |un|/(R1+R2) >= SMALL_OVERLAP, a rotation with |v|^2 >= SMALL_ANGLE2);
-    the row's state is written only when it is not special.
-    """
-    m = C.meta
-    st = C.state
-    bd = C.state
-    v = P.values
-    flags = m[k, M_FLAGS]
-    kind = m[k, M_KIND]
-    bonded = kind != _NO_BOND
-    fn = v[c, PT_KN] * un
-    adh_n = v[c, PT_ADHN] if bonded else 0.0
-    w1x = angvel[i, 0]
-    w1y = angvel[i, 1]
-    w1z = angvel[i, 2]
-    w2x = angvel[j, 0]
-    w2y = angvel[j, 1]
-    w2z = angvel[j, 2]
-    fsx, fsy, fsz = rotate_shear(
-        st[k, ST_FS], st[k, ST_FS + 1], st[k, ST_FS + 2], st[k, ST_N], st[k, ST_N + 1],
-        st[k, ST_N + 2], nx, ny, nz, w1x + w2x, w1y + w2y, w1z + w2z, dt,
-    )  # fmt: skip
-    x = un * v[c, PT_IRS]
-    ux, uy, uz = shear_increment(
-        vel[j, 0] - vel[i, 0], vel[j, 1] - vel[i, 1], vel[j, 2] - vel[i, 2],
-        w1x, w1y, w1z, w2x, w2y, w2z, r1, r2, alpha_series(x), nx, ny, nz, dt,
-    )  # fmt: skip
-    ks = v[c, PT_KS]
-    fsx -= ks * ux
-    fsy -= ks * uy
-    fsz -= ks * uz
-    max_fs = (v[c, PT_ADHS] if bonded else 0.0) + fn * v[c, PT_MU]
-    if max_fs < 0.0:
-        max_fs = 0.0
-    fs2 = fsx * fsx + fsy * fsy + fsz * fsz
-    strong = kind == _STRONG
-    mbx = 0.0
-    mby = 0.0
-    mbz = 0.0
-    mt = 0.0
-    large = False
-    if strong:
-        q = quat
-        dw, dx, dy, dz = relative_rotation(
-            q[i, 0], q[i, 1], q[i, 2], q[i, 3],
-            bd[k, BD_Q0], bd[k, BD_Q0 + 1], bd[k, BD_Q0 + 2], bd[k, BD_Q0 + 3],
-            q[j, 0], q[j, 1], q[j, 2], q[j, 3],
-        )  # fmt: skip
-        nv2 = dx * dx + dy * dy + dz * dz
-        rx, ry, rz = scaled_axis(dw, dx, dy, dz, small_angle_factor(nv2))
-        mbx, mby, mbz, mt = moments_of_rotation(
-            rx, ry, rz, nx, ny, nz, v[c, PT_KR], v[c, PT_KTW]
-        )
-        large = nv2 >= SMALL_ANGLE2
-    special = (
-        (-fn > adh_n)
-        | (fs2 > max_fs * max_fs)
-        | needs_fixed_bond(flags, kind, m[k, M_PAIRKIND], m[k, M_ACTIVE])
-        | (abs(x) >= SMALL_OVERLAP)
-        | large
-    )
-    if not special:
-        st[k, ST_FS] = fsx
-        st[k, ST_FS + 1] = fsy
-        st[k, ST_FS + 2] = fsz
-        st[k, ST_N] = nx
-        st[k, ST_N + 1] = ny
-        st[k, ST_N + 2] = nz
-        st[k, ST_FN] = fn
-        st[k, ST_UN] = un
-        if strong:
-            bd[k, BD_MB] = mbx
-            bd[k, BD_MB + 1] = mby
-            bd[k, BD_MB + 2] = mbz
-            bd[k, BD_MT] = mt
-    mx = mbx + mt * nx
-    my = mby + mt * ny
-    mz = mbz + mt * nz
-    f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z = contact_loads(
-        fn, fsx, fsy, fsz, nx, ny, nz, mx, my, mz, r1, r2, un
-    )
-    return special, f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z
-
-
 @njit(**ARR)
-def contact_forces(C, P, pos, vel, angvel, quat, radius, fc, tc, dt):
+def contact_forces(n, ids, m, st, v, pos, vel, angvel, quat, radius, fc, tc, dt):
     """Law2_ScGeom6D_CohFrictPhys_CohesionMoment::go on every row, and the contact loads on
     the bodies (``fc`` (N,3) N and ``tc`` (N,3) N m, BodyState.contact_force and
     .contact_torque; Yade's ForceResetter first). The body arrays are those of
@@ -671,40 +574,110 @@ def contact_forces(C, P, pos, vel, angvel, quat, radius, fc, tc, dt):
     function receives every array of a group argument, which costs more than this loop on
     a small scene.
 
-    Per row: :func:`sphere_geometry`; a non-live row with un < 0 is skipped; a live row
-    takes :func:`ordinary_row`, and a row that needs more (a non-live row with un >= 0, a
-    special live row) takes :func:`contact_row`, the fix-up of the rare events, out of
-    line; then -(Fn n + Fs) and the torques are added to body i and the opposite force to
-    body j, in row order (Yade's sign conventions, module docstring). Returns (friction
-    dissipation J, fracture loss J, number of bonds broken).
+    Per row: :func:`sphere_geometry`; a non-live row with un < 0 is skipped. The ordinary
+    update of a live row runs in line, in the order of :func:`contact_row`: Fn = kn un,
+    then, unless the row is an event known from the normal force alone (a fixed pair to
+    bond, -Fn > normalAdhesion, |un|/(R1+R2) >= SMALL_OVERLAP), Fs rotated
+    (:func:`rotate_shear`) and incremented (:func:`shear_increment` with
+    :func:`alpha_series`); unless |Fs| > maxFs (sliding or breaking), the state is
+    written, a strong bond adds :func:`bond_moments` (the rare large rotation through the
+    out-of-line :func:`large_angle_factor`) and the loads are :func:`contact_loads`. A row
+    that is an event (a new interaction, a bond to make, erasure, sliding, breaking, a
+    large overlap) takes :func:`contact_row`, the fix-up of the rare events, out of line:
+    it recomputes the row from its unchanged state with the exact law. Nothing is stored
+    before a row is known to be ordinary, and both paths use the same scalar functions in
+    the same order, so the numbers are those of a loop evaluating every case in place, bit
+    for bit. Then -(Fn n + Fs) and the torques are added to body i and the opposite force
+    to body j, in row order (Yade's sign conventions, module docstring). Returns
+    (friction dissipation J, fracture loss J, number of bonds broken).
     """
     for b in range(fc.shape[0]):
-        for c in range(3):
-            fc[b, c] = 0.0
-            tc[b, c] = 0.0
+        for d in range(3):
+            fc[b, d] = 0.0
+            tc[b, d] = 0.0
     fric = 0.0
     frac = 0.0
     nbreak = 0
-    for k in range(C.n):
-        i = np.uint64(C.ids[k, ID_I])
-        j = np.uint64(C.ids[k, ID_J])
+    for k in range(n):
+        i = np.uint64(ids[k, ID_I])  # unsigned: no negative-index wraparound code
+        j = np.uint64(ids[k, ID_J])
         r1 = radius[i]
         r2 = radius[j]
         nx, ny, nz, dist, un = sphere_geometry(
             pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], r1, r2
         )
-        if C.meta[k, M_FLAGS] & F_LIVE:
-            c = np.uint64(C.ids[k, ID_CLS])
-            special, f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z = ordinary_row(
-                k, i, j, c, nx, ny, nz, un, r1, r2, C, P, vel, angvel, quat, dt
+        flags = m[k, M_FLAGS]
+        special = True
+        if flags & F_LIVE:
+            cls = np.uint64(ids[k, ID_CLS])
+            kind = m[k, M_KIND]
+            bonded = kind != _NO_BOND
+            fn = v[cls, PT_KN] * un
+            adh_n = v[cls, PT_ADHN] if bonded else 0.0
+            x = un * v[cls, PT_IRS]
+            special = (
+                (-fn > adh_n)
+                | needs_fixed_bond(flags, kind, m[k, M_PAIRKIND], m[k, M_ACTIVE])
+                | (abs(x) >= SMALL_OVERLAP)
+            )
+            if not special:
+                w1x = angvel[i, 0]
+                w1y = angvel[i, 1]
+                w1z = angvel[i, 2]
+                w2x = angvel[j, 0]
+                w2y = angvel[j, 1]
+                w2z = angvel[j, 2]
+                fsx, fsy, fsz = rotate_shear(
+                    st[k, ST_FS], st[k, ST_FS + 1], st[k, ST_FS + 2], st[k, ST_N],
+                    st[k, ST_N + 1], st[k, ST_N + 2], nx, ny, nz, w1x + w2x, w1y + w2y,
+                    w1z + w2z, dt,
+                )  # fmt: skip
+                ux, uy, uz = shear_increment(
+                    vel[j, 0] - vel[i, 0], vel[j, 1] - vel[i, 1], vel[j, 2] - vel[i, 2],
+                    w1x, w1y, w1z, w2x, w2y, w2z, r1, r2, alpha_series(x), nx, ny, nz, dt,
+                )  # fmt: skip
+                ks = v[cls, PT_KS]
+                fsx -= ks * ux
+                fsy -= ks * uy
+                fsz -= ks * uz
+                max_fs = (v[cls, PT_ADHS] if bonded else 0.0) + fn * v[cls, PT_MU]
+                if max_fs < 0.0:
+                    max_fs = 0.0
+                special = fsx * fsx + fsy * fsy + fsz * fsz > max_fs * max_fs
+        if special:
+            if flags & F_LIVE == 0 and un < 0.0:
+                continue
+            f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z, fric, frac, nbreak = contact_row(
+                k, ids, m, st, v, pos, vel, angvel, quat, radius, dt, fric, frac, nbreak
             )
         else:
-            if un < 0.0:
-                continue
-            special = True
-        if special:
-            f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z, fric, frac, nbreak = contact_row(
-                k, C, P, pos, vel, angvel, quat, radius, dt, fric, frac, nbreak
+            st[k, ST_FS] = fsx
+            st[k, ST_FS + 1] = fsy
+            st[k, ST_FS + 2] = fsz
+            st[k, ST_N] = nx
+            st[k, ST_N + 1] = ny
+            st[k, ST_N + 2] = nz
+            st[k, ST_FN] = fn
+            st[k, ST_UN] = un
+            mx = 0.0
+            my = 0.0
+            mz = 0.0
+            if kind == _STRONG:
+                mbx, mby, mbz, mt = bond_moments(
+                    quat[i, 0], quat[i, 1], quat[i, 2], quat[i, 3],
+                    st[k, BD_Q0], st[k, BD_Q0 + 1], st[k, BD_Q0 + 2], st[k, BD_Q0 + 3],
+                    quat[j, 0], quat[j, 1], quat[j, 2], quat[j, 3],
+                    nx, ny, nz, v[cls, PT_KR], v[cls, PT_KTW],
+                )  # fmt: skip
+                st[k, BD_MB] = mbx
+                st[k, BD_MB + 1] = mby
+                st[k, BD_MB + 2] = mbz
+                st[k, BD_MT] = mt
+                mx = mbx + mt * nx
+                my = mby + mt * ny
+                mz = mbz + mt * nz
+            f1x, f1y, f1z, t1x, t1y, t1z, t2x, t2y, t2z = contact_loads(
+                fn, fsx, fsy, fsz, nx, ny, nz, mx, my, mz, r1, r2, un
             )
         fc[i, 0] += f1x
         fc[i, 1] += f1y

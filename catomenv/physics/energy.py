@@ -64,7 +64,7 @@ def elastic_energy(C, P):
     that are not live hold no force)."""
     e = 0.0
     for k in range(C.n):
-        e += row_elastic_energy(k, C, P)
+        e += row_elastic_energy(k, C.ids, C.state, P.values)
     return e
 
 
@@ -78,7 +78,7 @@ def live_elastic_energy(C, P, dynamic, dynamic_only):
             continue
         if dynamic_only and not (dynamic[C.ids[k, ID_I]] or dynamic[C.ids[k, ID_J]]):
             continue
-        e += row_elastic_energy(k, C, P)
+        e += row_elastic_energy(k, C.ids, C.state, P.values)
     return e
 
 

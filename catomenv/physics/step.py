@@ -60,30 +60,34 @@ _NO_BOND = int(NO_BOND)
 
 
 @njit(**EXACT)
-def start_new_contacts(C, pos, radius):
-    """Create the interactions of active-module rows that came into contact (un >= 0)."""
-    for a in range(C.n_act):
-        k = C.act[a]
-        if C.meta[k, M_FLAGS] & F_LIVE:
+def start_new_contacts(act, n_act, ids, meta, state, pos, radius):
+    """Create the interactions of active-module rows that came into contact (un >= 0).
+
+    The arrays of :class:`~catomenv.physics.groups.Contacts` are passed one by one, as to
+    every kernel called per step: a non-inlined Numba function receives every array of a
+    group argument, which costs more than the work of a small scene (:mod:`._jit`)."""
+    for a in range(n_act):
+        k = act[a]
+        if meta[k, M_FLAGS] & F_LIVE:
             continue
-        i = C.ids[k, ID_I]
-        j = C.ids[k, ID_J]
+        i = ids[k, ID_I]
+        j = ids[k, ID_J]
         nx, ny, nz, dist, un = sphere_geometry(
             pos[i, 0], pos[i, 1], pos[i, 2], pos[j, 0], pos[j, 1], pos[j, 2], radius[i], radius[j]
         )
         if un >= 0.0:
-            start_contact(k, nx, ny, nz, C)
+            start_contact(k, nx, ny, nz, meta, state)
 
 
 @njit(**EXACT)
-def cohesion_pass(C, role, index, reconnect, maxidx, quat):
+def cohesion_pass(act, n_act, ids, meta, state, role, index, reconnect, maxidx, quat):
     """Sec. 3.3 rule on every live row with an active module (after max_neighbour_index).
 
     A real call (see :mod:`catomenv.physics._jit` on Numba's IR inlining); it runs only
     with active modules.
     """
-    max_neighbour_index(C, role, index, maxidx)
-    rule_pass(C, role, index, reconnect, maxidx, quat)
+    max_neighbour_index(act, n_act, ids, meta, role, index, maxidx)
+    rule_pass(act, n_act, ids, meta, state, role, index, reconnect, maxidx, quat)
 
 
 @njit(**EXACT, nogil=True)
@@ -107,11 +111,15 @@ def run_steps(nsteps, B, C, P, S, R, p):
         return 0, RUN_UNSTABLE
     for s in range(nsteps):
         if C.n_act > 0:
-            start_new_contacts(C, B.pos, B.radius)
-            cohesion_pass(C, B.role, B.index, B.reconnect, S.maxidx, B.quat)
+            start_new_contacts(C.act, C.n_act, C.ids, C.meta, C.state, B.pos, B.radius)
+            cohesion_pass(
+                C.act, C.n_act, C.ids, C.meta, C.state, B.role, B.index, B.reconnect, S.maxidx,
+                B.quat,
+            )  # fmt: skip
         fric, frac, nbreak = contact_forces(
-            C, P, B.pos, B.vel, B.angvel, B.quat, B.radius, B.contact_force, B.contact_torque, dt
-        )
+            C.n, C.ids, C.meta, C.state, P.values, B.pos, B.vel, B.angvel, B.quat, B.radius,
+            B.contact_force, B.contact_torque, dt,
+        )  # fmt: skip
         ACC[A_FRIC] += fric
         ACC[A_FRAC] += frac
         IST[S_NBREAK] += nbreak
@@ -140,15 +148,17 @@ def initial_bonds(C, B, maxidx, tol):
         j = C.ids[k, ID_J]
         nx, ny, nz, dist, un = pair_geometry(i, j, B.pos, radius)
         if C.meta[k, M_FLAGS] & F_LIVE == 0 and un >= -tol * min(radius[i], radius[j]):
-            start_contact(k, nx, ny, nz, C)
-    max_neighbour_index(C, B.role, B.index, maxidx)
+            start_contact(k, nx, ny, nz, C.meta, C.state)
+    max_neighbour_index(C.act, C.n_act, C.ids, C.meta, B.role, B.index, maxidx)
     for k in range(C.n):
         if C.meta[k, M_FLAGS] & F_LIVE == 0:
             continue
         if C.meta[k, M_ACTIVE]:
-            apply_rule(k, C, B.role, B.index, B.reconnect, maxidx, B.quat)
+            apply_rule(
+                k, C.ids, C.meta, C.state, B.role, B.index, B.reconnect, maxidx, B.quat
+            )
         elif C.meta[k, M_PAIRKIND] != _NO_BOND and C.meta[k, M_KIND] == _NO_BOND:
-            set_bond(k, C.meta[k, M_PAIRKIND], C, B.quat)
+            set_bond(k, C.meta[k, M_PAIRKIND], C.ids, C.meta, C.state, B.quat)
 
 
 _BOUND = {}
