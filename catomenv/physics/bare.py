@@ -11,7 +11,7 @@ from numba import njit
 
 from ._jit import EXACT
 from .contact import contact_forces
-from .integrate import integrate
+from .integrate import integrate_groups
 
 
 @njit(**EXACT)
@@ -24,5 +24,5 @@ def bare_steps(nsteps, B, C, P, S, R, p):
             C.n, C.ids, C.meta, C.state, P.values, B.pos, B.vel, B.angvel, B.quat, B.radius,
             B.contact_force, B.contact_torque, p.dt,
         )  # fmt: skip
-        integrate(B, C.pos_build, R, p)
+        integrate_groups(B, C.pos_build, R, p)
     return nsteps

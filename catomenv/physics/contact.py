@@ -10,32 +10,42 @@ Sign conventions (Yade): ``n`` points from body 1 (i) to body 2 (j); ``un = R1 +
 
 Structure of the contact step (:func:`contact_forces`), one pass over the rows:
 
-* :func:`ordinary_row`, the ordinary update of a live interaction (normal force, rotated
-  and incremented shear force, moments of a strong bond, the loads on both bodies):
-  straight-line code but for the strong-bond moments, with the small-rotation and
-  small-overlap series instead of their rare exact branches;
+* the ordinary update of a live interaction runs in line (normal force, rotated and
+  incremented shear force, moments of a strong bond, the loads on both bodies), with the
+  small-overlap series instead of its rare exact branch; nothing is written before the
+  row is known to be ordinary;
 * :func:`contact_row`, the fix-up of the rare events, for a row the ordinary update
   cannot take: a new interaction, the bond of a newly touching fixed pair, erasure
-  (-Fn > normalAdhesion), Coulomb sliding and bond breaking, a large rotation or overlap.
-  It recomputes the row from its unchanged state with the exact law;
+  (-Fn > normalAdhesion), Coulomb sliding and bond breaking, a large overlap. It
+  recomputes the row from its unchanged state with the exact law, out of line;
 * the loads are added to both bodies in row order (ForceResetter + the accumulation of
   Yade's InteractionLoop).
 
 Both paths use the same scalar functions in the same order, so the numbers are those of
-a loop that evaluates every case in place, bit for bit. The constants of a pair are read
-from its class in the small :class:`catomenv.physics.groups.PairTable` (L1-resident), not
-streamed per row: a row is 144 B (:mod:`catomenv.physics.groups`).
+a loop that evaluates every case in place, bit for bit (tests/physics/test_fixup.py
+compares them on every row). The constants of a pair are read from its class in the
+small :class:`catomenv.physics.groups.PairTable` (L1-resident), not streamed per row: a
+row is 144 B (:mod:`catomenv.physics.groups`). The kernels take the arrays of the groups
+one by one (a Numba call passing a group passes all its arrays, which on a 7-body scene
+cost more than the law).
 
-Performance notes: the loop is latency-bound (geometry -> sqrt -> division -> normal ->
-shear rotation and increment -> loads, about 100 cycles per bonded row, with ~170
-floating-point operations that keep the core's schedulers full, so consecutive rows
-barely overlap). Splitting it into a law pass writing per-row loads, a fix-up pass and a
-per-body reduction measured 8-13 % slower on this machine (the per-row loads are 72 B
-more per update, written and read back); integrating each body right after its own rows
-(possible because rows are sorted by i < j) 13 % slower. The kernels are
-compiled without reference counting and with FMA contraction (:mod:`catomenv.physics._jit`:
-``HOT``), which rounds differently from unfused code at the last-ulp level; Float32 is not
-an option (the overlap R1 + R2 - |d| cancels, |w| dt ~ 1e-9 rad is below its resolution).
+Performance notes, measured on this machine (AMD EPYC Zen 3, 1,690-body bonded packing,
+ns per contact row): the row loop costs ~46 ns, the integrator another ~19 per update.
+The scalar law is throughput-bound (~450 instructions per bonded row, ~3.4 per cycle).
+Variants measured and not kept: a law pass writing per-row loads + a per-body reduction,
+8-13 % slower (72 B more per update written and read back); integrating each body right
+after its own rows 13 % slower; fusing the integrator's orientation loop into its
+velocity loop 2-3 % slower; summing body i's loads in registers over its run of rows 3 %
+slower; a branch-free law pass over blocks of 32 rows in a 1-D structure-of-arrays
+buffer, which LLVM vectorises (AVX2, 4 rows per instruction, bit-identical): the law
+alone 21-22 ns per row, but gathering the rows' inputs into the buffer costs 16-21 ns
+(~40 scalar loads and stores per row) and the write-back 3-5, 43-47 ns in all against 46-
+49. LLVM vectorises only loads from one buffer with compile-time offsets: indexed loads
+(pos[i]) and 2-D arrays with a runtime row stride need alias checks beyond its limit, and
+Numba marks no argument noalias. The kernels are compiled without reference counting and
+with FMA contraction (:mod:`catomenv.physics._jit`: ``HOT``), which rounds differently
+from unfused code at the last-ulp level; Float32 is not an option (the overlap
+R1 + R2 - |d| cancels, |w| dt ~ 1e-9 rad is below its resolution).
 """
 
 from __future__ import annotations
@@ -440,11 +450,13 @@ def contact_row(k, ids, m, st, v, pos, vel, angvel, quat, radius, dt, fric, frac
       dissipation in its trapezoidal form); then Fn < 0 is dropped;
     * strong bonds add :func:`bond_moments`; the loads are :func:`contact_loads`.
 
-    The fix-up of the rare events (:func:`ordinary_row` does the rest), a real call out of
-    the row loop; it takes the body arrays it reads (not the whole BodyState: Numba passes
-    every array of a group to a non-inlined callee) and the running (friction dissipation
-    J, fracture loss J, bonds broken), so that the sums keep the row order, and returns
-    (the 9 loads of :func:`contact_loads`, fric, frac, nbreak).
+    The fix-up of the rare events (:func:`contact_forces` does the ordinary rows), a real
+    call out of the row loop; it takes the arrays it reads (``ids``, ``m`` meta, ``st``
+    state of :class:`catomenv.physics.groups.Contacts`, ``v`` PairTable.values and the
+    body arrays; not the groups: Numba passes every array of a group to a non-inlined
+    callee) and the running (friction dissipation J, fracture loss J, bonds broken), so
+    that the sums keep the row order, and returns (the 9 loads of :func:`contact_loads`,
+    fric, frac, nbreak).
     """
     i = np.uint64(ids[k, ID_I])  # unsigned: no negative-index wraparound code
     j = np.uint64(ids[k, ID_J])
@@ -573,6 +585,9 @@ def contact_forces(n, ids, m, st, v, pos, vel, angvel, quat, radius, fc, tc, dt)
     :class:`catomenv.physics.groups.BodyState`, passed one by one: a non-inlined Numba
     function receives every array of a group argument, which costs more than this loop on
     a small scene.
+
+    ``n`` rows in use and the arrays of :class:`catomenv.physics.groups.Contacts`
+    (``ids``, ``m`` meta, ``st`` state) and ``v`` (PairTable.values), passed one by one.
 
     Per row: :func:`sphere_geometry`; a non-live row with un < 0 is skipped. The ordinary
     update of a live row runs in line, in the order of :func:`contact_row`: Fn = kn un,

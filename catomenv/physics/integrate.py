@@ -252,27 +252,21 @@ def newton_tracked(vel, angvel, pos, mass, inertia, inv_mass, inv_inertia, dynam
 
 
 @njit(**EXACT)
-def integrate(B, pos_build, R, p):
+def integrate(pos, vel, angvel, quat, radius, mass, inertia, inv_mass, inv_inertia, dynamic,
+              blocked, force, torque, fc, tc, pos_build, EN, ACC, IST, p):  # fmt: skip
     """One NewtonIntegrator step for all bodies (see the module docstring).
 
-    ``B`` a :class:`catomenv.physics.groups.BodyState` (its contact loads already summed),
-    ``pos_build`` (N,3) m the positions at the last Verlet build, ``R`` the
-    :class:`catomenv.physics.groups.Run` counters and ledger, ``p`` the
-    :class:`catomenv.physics.groups.StepParams`. Velocities and positions come from
+    The arrays of a :class:`catomenv.physics.groups.BodyState` (its contact loads ``fc``,
+    ``tc`` already summed; ``force``, ``torque`` the external loads), ``pos_build`` (N,3) m
+    the positions at the last Verlet build, the arrays of the
+    :class:`catomenv.physics.groups.Run` (``EN`` energy, ``ACC`` acc, ``IST`` status) and
+    the :class:`catomenv.physics.groups.StepParams` ``p``; :func:`integrate_groups` calls
+    it on the groups. Velocities and positions come from
     :func:`newton_tracked` (energy ledger on) or :func:`newton_plain` (off); then
     orientations, the Verlet check and the watchdog. Flags a Verlet rebuild
     (R.status[S_REBUILD]) when a body moved more than skin/2 since the last build.
     Returns the first unstable body or -1.
     """
-    pos = B.pos
-    vel = B.vel
-    angvel = B.angvel
-    quat = B.quat
-    fc = B.contact_force
-    tc = B.contact_torque
-    EN = R.energy
-    ACC = R.acc
-    IST = R.status
     dt = p.dt
     d = p.damping
     track = p.track_energy
@@ -290,13 +284,13 @@ def integrate(B, pos_build, R, p):
     # 1. velocities (and the trapezoidal works), positions
     if track:
         w_damp, w_tq, w_ext, w_kin, w_con = newton_tracked(
-            vel, angvel, pos, B.mass, B.inertia, B.inv_mass, B.inv_inertia, B.dynamic,
-            B.blocked, fc, tc, B.force, B.torque, EN, dt, d,
+            vel, angvel, pos, mass, inertia, inv_mass, inv_inertia, dynamic,
+            blocked, fc, tc, force, torque, EN, dt, d,
         )  # fmt: skip
     else:
         newton_plain(
-            vel, angvel, pos, B.mass, B.inv_mass, B.inv_inertia, B.dynamic, B.blocked, fc,
-            tc, B.force, B.torque, dt, d,
+            vel, angvel, pos, mass, inv_mass, inv_inertia, dynamic, blocked, fc,
+            tc, force, torque, dt, d,
         )  # fmt: skip
     # 2. orientations, Verlet displacement check, watchdog (a short loop body, so that the
     #    latency chains of consecutive bodies overlap)
@@ -323,8 +317,8 @@ def integrate(B, pos_build, R, p):
     if rebuild:
         IST[S_REBUILD] = 1
     for b in range(n):
-        if watch and B.dynamic[b]:
-            bad = check_motion(b, pos, vel, angvel, B.radius, dt, maxdisp, IST)
+        if watch and dynamic[b]:
+            bad = check_motion(b, pos, vel, angvel, radius, dt, maxdisp, IST)
         elif not (abs(pos[b, 0]) + abs(pos[b, 1]) + abs(pos[b, 2]) < 1e300):
             bad = b  # always checked: a NaN position would corrupt the cell grid
             IST[S_BAD_QTY] = 3
@@ -339,3 +333,15 @@ def integrate(B, pos_build, R, p):
     if bad >= 0:
         IST[S_BAD_BODY] = bad
     return bad
+
+
+@njit(**EXACT_INLINE)
+def integrate_groups(B, pos_build, R, p):
+    """:func:`integrate` on the groups (BodyState ``B``, Run ``R``, StepParams ``p``),
+    called with their arrays one by one (a non-inlined call taking the groups costs more
+    than the integration of a small scene)."""
+    return integrate(
+        B.pos, B.vel, B.angvel, B.quat, B.radius, B.mass, B.inertia, B.inv_mass,
+        B.inv_inertia, B.dynamic, B.blocked, B.force, B.torque, B.contact_force,
+        B.contact_torque, pos_build, R.energy, R.acc, R.status, p,
+    )  # fmt: skip

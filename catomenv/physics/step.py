@@ -10,6 +10,10 @@ modified Ip2 of Sec. 3.3 and Law2, NewtonIntegrator):
    fix-up of a rare event out of line);
 3. integration (:func:`catomenv.physics.integrate.integrate`).
 
+The kernels called per step take the arrays of the groups one by one: a non-inlined Numba
+call passes every array of a group argument, which on a 7-body scene cost more than the
+work (:mod:`catomenv.physics._jit`).
+
 The loop returns early when the Verlet list must be rebuilt (the caller rebuilds and calls
 again) or when the watchdog fires.
 
@@ -31,7 +35,7 @@ from ._jit import EXACT
 from .cohesion import apply_rule, max_neighbour_index, rule_pass, set_bond
 from .contact import contact_forces, pair_geometry, sphere_geometry, start_contact
 from .energy import ledger_sum
-from .integrate import check_inputs, integrate
+from .integrate import check_inputs, integrate_groups
 from .layout import (
     A_FRAC,
     A_FRIC,
@@ -123,7 +127,7 @@ def run_steps(nsteps, B, C, P, S, R, p):
         ACC[A_FRIC] += fric
         ACC[A_FRAC] += frac
         IST[S_NBREAK] += nbreak
-        bad = integrate(B, C.pos_build, R, p)
+        bad = integrate_groups(B, C.pos_build, R, p)
         if p.track_energy and IST[S_REFSET] == 0:
             ACC[A_REF] = ledger_sum(B, C, P, R)
             IST[S_REFSET] = 1
