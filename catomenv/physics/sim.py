@@ -543,7 +543,7 @@ class Simulation:
         ids = C.ids[rows].astype(np.int64)
         frac = 0.0
         for row in k[tension]:
-            frac += self._call(erase_contact, row, C.state[row, ST_UN], C, self._P)
+            frac += self._call(erase_contact, row, C.state[row, ST_UN], C.ids, C.meta, C.state, v)
         rs, cs = k[shear], cls[shear]
         if rs.size:
             mb2 = np.sum(C.state[rs, BD_MB : BD_MB + 3] ** 2, axis=1)
