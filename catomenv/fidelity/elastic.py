@@ -156,6 +156,15 @@ class ElasticBackend(ActuatorBackend):
     ``_make_driver(scene)``.
     """
 
+    #: Keep the DEM energy ledger (:class:`catomenv.physics.params.DEMParams` ``track_energy``).
+    #: Off: the env path reads no energy term (torque work is summed from the module angles,
+    #: :meth:`torque_work`), the trajectory is bit-identical either way (tested) and the ledger
+    #: costs 1.03-1.20x per quasi-static env step (M-I, pump Nz=4, square 4x1; CPU time, side by
+    #: side, paired, 3 rounds). A diagnostic run
+    #: can set ``ElasticBackend._track_energy = True`` before making the env to read
+    #: ``backend.driver.sim.energy()``.
+    _track_energy: bool = False
+
     fidelity = "elastic"
 
     def __init__(self, scene: str, **kwargs):
@@ -209,7 +218,7 @@ class ElasticBackend(ActuatorBackend):
             damping=self._damping,
             dt_safety=self._dt_safety,
             approach=self._approach,
-            track_energy=True,
+            track_energy=self._track_energy,
         )
 
     def reset(self, seed: int | None = None, elongation: float = 0.0) -> None:

@@ -209,7 +209,7 @@ class RigidFramesBackend(ElasticBackend):
             damping=self._damping,
             dt_safety=self._dt_safety,
             approach=self._approach,
-            track_energy=True,
+            track_energy=self._track_energy,
         )
 
     def __repr__(self) -> str:
