@@ -24,6 +24,16 @@ Per episode (then mean and standard deviation over seeds):
 
 Writes ``<out>/eval.csv``, ``<out>/eval.md`` (the table), ``<out>/eval.png`` (bars of the
 force with error bars, and force per module versus elongation for the first seed).
+
+A shipped benchmark model against the fixed schedule on its own task (about a minute)::
+
+    python agents/evaluate.py --model agents/models/rl-benchmark/pump10-energy/ppo_s0.zip
+                              [--benchmark configs/rl_benchmark.yaml]
+
+reads the model's task from ``<model>.curve.json`` (written when it was trained by
+``agents/benchmark.py``), builds that task's env from the benchmark config and prints the
+return of the fixed schedule, of the model (one deterministic episode each, as in the
+benchmark) and their ratio, next to the value the benchmark recorded.
 """
 
 from __future__ import annotations
@@ -171,18 +181,73 @@ def write_outputs(results: dict, out: str, title: str) -> None:
     plt.close(fig)
 
 
+def evaluate_model(model: str, benchmark: str = "configs/rl_benchmark.yaml") -> dict:
+    """Fixed schedule vs a benchmark model on its task (see the module docstring); returns
+    {"task", "algo", "fixed", "model", "ratio", "recorded"}."""
+    import json
+
+    from catomenv.errors import ConfigError
+
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    import benchmark as B
+    import policies as P
+
+    meta_path = model[:-4] + ".curve.json" if model.endswith(".zip") else model + ".curve.json"
+    if not os.path.exists(model) or not os.path.exists(meta_path):
+        raise ConfigError(f"{model!r} (and its .curve.json) not found; train it with "
+                          "python agents/benchmark.py CONFIG --train")  # fmt: skip
+    with open(meta_path) as fh:
+        meta = json.load(fh)
+    cfg = B.load_config(benchmark)
+    tasks = {t["name"]: t for t in cfg["tasks"]}
+    if meta.get("task") not in tasks:
+        raise ConfigError(f"task {meta.get('task')!r} of {model!r} is not in {benchmark}")
+    task = tasks[meta["task"]]
+    env = B.make_env(task)
+    algo = meta.get("algo", "ppo")
+    net = B._algo_class(algo).load(model, device="cpu")
+    f = B.run_episode(env, P.Fixed(), 0)["return"]
+    m = B.run_episode(env, P.Schedule(net, algo), 0)["return"]
+    env.close()
+    rec = None
+    prev = B._load_task_result(cfg, task["name"])
+    if prev and algo in prev["policies"]:
+        for ep in prev["policies"][algo]["episodes"]:
+            if os.path.abspath(ep.get("model", "")) == os.path.abspath(model):
+                rec = ep["return"]
+    return {"task": task["name"], "algo": algo, "fixed": f, "model": m,
+            "ratio": m / f if f else None, "recorded": rec}  # fmt: skip
+
+
 def main(argv=None) -> int:
     from catomenv.errors import CatomenvError, ConfigError
     from catomenv.validation import check_keys
 
     p = argparse.ArgumentParser(description="Evaluate policies on a catomenv env")
-    p.add_argument("config", help="YAML config, e.g. configs/eval_pump.yaml")
+    p.add_argument("config", nargs="?", help="YAML config, e.g. configs/eval_pump.yaml")
+    p.add_argument("--model", default=None, help="a benchmark model .zip: evaluate it "
+                   "against the fixed schedule on its task")  # fmt: skip
+    p.add_argument("--benchmark", default="configs/rl_benchmark.yaml",
+                   help="the benchmark config of --model")  # fmt: skip
     p.add_argument("--seeds", default=None, help="comma list, overrides the config")
     p.add_argument("--out", default=None, help="output directory")
     p.add_argument(
         "--policy", action="append", default=[], metavar="NAME=SPEC", help="add or replace a policy"
     )
     a = p.parse_args(argv)
+    if a.model:
+        try:
+            r = evaluate_model(a.model, a.benchmark)
+        except CatomenvError as exc:
+            print(f"evaluate: error: {exc}", file=sys.stderr)
+            return 2
+        ratio = "n/a" if r["ratio"] is None else f"{r['ratio']:.3f}"
+        rec = "n/a" if r["recorded"] is None else f"{r['recorded']:.6g}"
+        print(f"task {r['task']}: fixed {r['fixed']:.6g}, {r['algo']} {r['model']:.6g} "
+              f"(benchmark recorded {rec}), ratio {ratio}")  # fmt: skip
+        return 0
+    if not a.config:
+        p.error("a config (or --model) is required")
     try:
         with open(a.config) as fh:
             cfg = yaml.safe_load(fh) or {}
@@ -216,4 +281,11 @@ if __name__ == "__main__":
     sys.exit(main())
 
 
-__all__ = ["evaluate", "run_episode", "table_markdown", "write_outputs", "load_policy"]
+__all__ = [
+    "evaluate_model",
+    "evaluate",
+    "run_episode",
+    "table_markdown",
+    "write_outputs",
+    "load_policy",
+]

@@ -1,0 +1,694 @@
+"""RL benchmark: trained policies against the paper's fixed rules on a task suite.
+
+Usage::
+
+    python agents/benchmark.py configs/rl_benchmark.yaml [--tasks A,B] [--policies P,Q]
+                               [--train] [--timesteps N] [--seeds K] [--report-only]
+                               [--no-recheck] [--no-progress]
+
+For every task of the config (a named env id + kwargs, with why learning has room there
+or why it should not) and every policy of the task it evaluates (``agents/policies.py``):
+
+* scripted policies -- ``fixed`` (the paper's rule), ``random``, the hand-coded
+  ``release-pulse`` and ``min-torque``, YAML schedules of :mod:`catomenv.baselines`, the
+  one-step ``greedy`` look-ahead (an upper reference, one env step per candidate per
+  step): one deterministic episode (``deterministic: true`` policies, the env has no other
+  randomness without ``random_start``), ``seeds`` episodes for ``random``;
+* trained policies -- ``ppo`` / ``sac`` (Stable-Baselines3): one model per training seed,
+  loaded from ``<models_dir>/<task>/<algo>_s<seed>.zip`` when it exists (or trained with
+  ``--train``; checkpoints every ``checkpoint_every`` steps, resumed after a timeout), then
+  one deterministic evaluation episode each; the learning curve (deterministic return
+  against env steps, every ``eval_every`` steps) is saved next to the model.
+
+DEM tasks with ``recheck: true``: the action trajectory of the fixed rule and of every
+policy that beats it is re-run open-loop (same actions, step by step) with the
+converged, self-checking measurement program (:func:`catomenv.measure.adaptive.
+measure_point` in place of the fixed increment, same fidelity) and on the other
+fidelities (rigid-frames / elastic / analytic); the table says whether the gain survives.
+
+Writes per task ``<results_dir>/<task>.json`` (kept between runs, so ``--tasks`` re-runs
+one task and the report gathers all), ``<results_dir>/<task>_curve.png``, and the report
+``out_md`` + ``out_json`` (every task's JSON, :data:`SCHEMA_VERSION`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import yaml
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import policies as P  # noqa: E402
+
+SCHEMA_VERSION = 1
+TRAINED = ("ppo", "sac")
+CONFIG_KEYS = ("title", "seeds", "models_dir", "results_dir", "out_md", "out_json",
+               "train_defaults", "tasks", "intro")  # fmt: skip
+TASK_KEYS = ("name", "env_id", "env_kwargs", "payload_per_module", "why", "room", "policies",
+             "seeds", "train", "recheck", "recheck_fidelities", "note")  # fmt: skip
+TRAIN_KEYS = ("total_timesteps", "n_envs", "policy_kwargs", "algo_kwargs", "eval_every",
+              "checkpoint_every", "seeds", "train_env_kwargs")  # fmt: skip
+#: the units of the payload_per_module shortcut: tau / r of the scene (N)
+DEFAULT_R, DEFAULT_TAU = 65e-6, 16e-12
+
+
+# --- config -------------------------------------------------------------------------------
+def load_config(path: str) -> dict:
+    """The benchmark config (see configs/rl_benchmark.yaml), validated."""
+    from catomenv.errors import ConfigError
+    from catomenv.validation import check_int, check_keys
+
+    with open(path) as fh:
+        cfg = yaml.safe_load(fh) or {}
+    if not isinstance(cfg, dict):
+        raise ConfigError(f"{path}: the config must be a mapping")
+    check_keys(path, cfg, CONFIG_KEYS)
+    cfg.setdefault("title", "RL benchmark")
+    cfg["seeds"] = check_int("seeds", cfg.get("seeds", 5), 1, 100)
+    cfg.setdefault("models_dir", "agents/models/rl-benchmark")
+    cfg.setdefault("results_dir", "docs/rl-benchmark")
+    cfg.setdefault("out_md", "docs/rl-benchmark.md")
+    cfg.setdefault("out_json", "docs/rl-benchmark.json")
+    cfg["train_defaults"] = dict(cfg.get("train_defaults") or {})
+    tasks = cfg.get("tasks")
+    if not isinstance(tasks, list) or not tasks:
+        raise ConfigError(f"{path}: 'tasks' must be a non-empty list")
+    names = set()
+    for j, t in enumerate(tasks):
+        where = f"tasks[{j}]"
+        if not isinstance(t, dict):
+            raise ConfigError(f"{where} must be a mapping")
+        check_keys(where, t, TASK_KEYS)
+        for k in ("name", "env_id", "policies"):
+            if k not in t:
+                raise ConfigError(f"{where}: '{k}' is required")
+        if t["name"] in names:
+            raise ConfigError(f"{where}: duplicate task name {t['name']!r}")
+        names.add(t["name"])
+        t["env_kwargs"] = dict(t.get("env_kwargs") or {})
+        if t.get("payload_per_module") is not None:
+            kw = t["env_kwargs"]
+            n = _n_active_of(t)
+            unit = kw.get("tau", DEFAULT_TAU) / kw.get("r", DEFAULT_R)
+            kw["payload"] = float(t["payload_per_module"]) * n * unit
+        t["seeds"] = check_int(f"{where}.seeds", t.get("seeds", cfg["seeds"]), 1, 100)
+        t["train"] = dict(t.get("train") or {})
+        for algo, spec in t["train"].items():
+            if algo not in TRAINED:
+                raise ConfigError(f"{where}.train: {algo!r} unknown; allowed {TRAINED}")
+            check_keys(f"{where}.train.{algo}", spec or {}, TRAIN_KEYS)
+        for p in t["policies"]:
+            if p not in TRAINED and not P.is_scripted(p):
+                raise ConfigError(
+                    f"{where}.policies: {p!r} unknown; allowed {sorted(P.SCRIPTED)}, "
+                    f"{list(TRAINED)} or a YAML schedule"
+                )
+        t["recheck"] = bool(t.get("recheck", False))
+    return cfg
+
+
+def _n_active_of(task: dict) -> int:
+    import gymnasium as gym
+
+    import catomenv  # noqa: F401
+
+    kw = {k: v for k, v in task["env_kwargs"].items() if k != "payload"}
+    kw["fidelity"] = "analytic"  # same module count, cheap
+    env = gym.make(task["env_id"], **kw)
+    n = env.unwrapped.n_active
+    env.close()
+    return n
+
+
+def train_spec(cfg: dict, task: dict, algo: str) -> dict:
+    """The training settings of ``algo`` on ``task``: the config's train_defaults[algo]
+    updated by the task's train[algo] (algo_kwargs / policy_kwargs merged)."""
+    base = dict(cfg["train_defaults"].get(algo) or {})
+    own = dict(task["train"].get(algo) or {})
+    for k in ("algo_kwargs", "policy_kwargs"):
+        own[k] = {**(base.get(k) or {}), **(own.get(k) or {})}
+    spec = {**base, **own}
+    spec.setdefault("total_timesteps", 50_000)
+    spec.setdefault("n_envs", 4)
+    spec.setdefault("eval_every", 2_000)
+    spec.setdefault("checkpoint_every", 10_000)
+    spec.setdefault("seeds", task["seeds"])
+    spec.setdefault("train_env_kwargs", {})
+    return spec
+
+
+def make_env(task: dict, **override):
+    import gymnasium as gym
+
+    import catomenv  # noqa: F401
+
+    return gym.make(task["env_id"], **{**task["env_kwargs"], **override})
+
+
+# --- episodes -----------------------------------------------------------------------------
+def run_episode(env, policy, seed: int, keep_actions: bool = False) -> dict:
+    """One episode of ``policy`` (a :class:`policies.BenchPolicy`) from ``reset(seed)``.
+
+    Returns ``return`` (sum of rewards), ``steps``, ``force`` (mean wall force per active
+    module over the steps, tau/r), ``stroke_fraction`` (elongation reached / stroke),
+    ``end`` (terminated / truncated / the info's episode end cause), ``wall_s`` and, with
+    ``keep_actions``, the list of actions.
+    """
+    u = env.unwrapped
+    b = u.backend
+    unit = b.tau / b.r
+    t0 = time.perf_counter()
+    obs, info = env.reset(seed=seed)
+    policy.reset(env, seed)
+    ret, forces, actions, k = 0.0, [], [], 0
+    term = trunc = False
+    while not (term or trunc):
+        a = policy.act(obs)
+        if keep_actions:
+            actions.append(np.asarray(a, dtype=np.float32).copy())
+        obs, r, term, trunc, info = env.step(a)
+        ret += float(r)
+        forces.append(info["force_per_module"] / unit)
+        k += 1
+    out = {
+        "seed": int(seed),
+        "return": ret,
+        "steps": k,
+        "force": float(np.mean(forces)),
+        "stroke_fraction": float(info["elongation"] / b.stroke),
+        "end": str(info.get("episode_end", "terminated" if term else "truncated")),
+        "wall_s": time.perf_counter() - t0,
+    }
+    if "evals" in dir(getattr(policy, "look", None)):
+        out["lookahead_steps"] = int(policy.look.evals)
+    if keep_actions:
+        out["actions"] = actions
+    return out
+
+
+class Replay(P.BenchPolicy):
+    """Open-loop replay of a recorded action list (the fixed rule once it runs out)."""
+
+    name = "replay"
+
+    def __init__(self, actions):
+        self.actions = list(actions)
+
+    def reset(self, env, seed):
+        super().reset(env, seed)
+        self.k = 0
+
+    def act(self, obs):
+        a = self.actions[self.k] if self.k < len(self.actions) else self.codec.fixed()
+        self.k += 1
+        return a
+
+
+# --- converged re-run ----------------------------------------------------------------------
+def use_converged_program(env, tolerance: float = 0.01) -> list:
+    """Make the DEM backend of ``env`` measure every increment with the self-checking
+    program (:func:`catomenv.measure.adaptive.measure_point`, ``tolerance``) instead of
+    one fixed increment; returns the list the point statuses are appended to. Where a
+    point is indeterminate (NaN force) the program's measured value is used and the
+    status says so."""
+    from catomenv.measure.adaptive import Refinement, measure_point
+
+    b = env.unwrapped.backend
+    ref = Refinement(tolerance=tolerance)
+    statuses = []
+    plain = type(b).quasi_static_step
+
+    def quasi_static_step(dH):
+        if dH == 0.0:
+            return plain(b, 0.0)
+
+        def run():
+            p = measure_point(b.driver, dH, ref)
+            statuses.append(p.status)
+            return float(p.force) if math.isfinite(p.force) else float(p.measured)
+
+        return b._advance(run)
+
+    b.quasi_static_step = quasi_static_step
+    return statuses
+
+
+def recheck(task: dict, trajectories: dict, fidelities, progress=print) -> dict:
+    """Re-run each recorded action trajectory ({policy: actions}) with the converged
+    program at the task's fidelity and plainly at each of ``fidelities``; returns
+    {setting: {policy: {"return", "steps", "statuses"?}}}."""
+    fid = task["env_kwargs"].get("fidelity", "analytic")
+    out = {}
+    settings = [(f"{fid} converged", fid, True)] + [(f, f, False) for f in fidelities if f != fid]
+    for label, f, conv in settings:
+        row = {}
+        for name, actions in trajectories.items():
+            env = make_env(task, fidelity=f)
+            if env.action_space.shape[0] != len(actions[0]):
+                row[name] = {"return": None, "note": "other module count"}
+                continue
+            st = use_converged_program(env) if conv else None
+            ep = run_episode(env, Replay(actions), 0)
+            rec = {"return": ep["return"], "steps": ep["steps"], "force": ep["force"],
+                   "stroke_fraction": ep["stroke_fraction"], "wall_s": ep["wall_s"]}  # fmt: skip
+            if st is not None:
+                rec["statuses"] = {s: st.count(s) for s in sorted(set(st))}
+            row[name] = rec
+            env.close()
+            progress(f"  recheck {task['name']} [{label}] {name}: {rec['return']:.4g}")
+        out[label] = row
+    return out
+
+
+# --- training -----------------------------------------------------------------------------
+def model_path(cfg: dict, task: dict, algo: str, seed: int) -> str:
+    return os.path.join(cfg["models_dir"], task["name"], f"{algo}_s{seed}.zip")
+
+
+def _algo_class(algo: str):
+    from stable_baselines3 import PPO, SAC
+
+    return {"ppo": PPO, "sac": SAC}[algo]
+
+
+def train_model(task: dict, algo: str, seed: int, spec: dict, path: str,
+                progress: bool = True) -> dict:  # fmt: skip
+    """Train ``algo`` on ``task`` with ``seed``; save ``path`` (+ ``.curve.json``: the
+    learning curve, env steps and wall time). Resumes from ``<path>.ckpt.zip``."""
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.utils import set_random_seed
+    from train import make_single_vec_env
+
+    torch.set_num_threads(1)  # small MLPs; 2 shared cores
+    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+    ckpt = path[:-4] + ".ckpt.zip"
+    meta_path = path[:-4] + ".curve.json"
+    set_random_seed(seed)
+    kw = {**task["env_kwargs"], **spec["train_env_kwargs"]}
+    venv = make_single_vec_env(task["env_id"], kw, spec["n_envs"], seed)
+    cls = _algo_class(algo)
+    meta = {"curve": [], "train_curve": [], "wall_s": 0.0, "env_steps": 0}
+    if os.path.exists(ckpt) and os.path.exists(meta_path):
+        model = cls.load(ckpt, env=venv, device="cpu")
+        with open(meta_path) as fh:
+            meta = json.load(fh)
+    else:
+        model = cls("MlpPolicy", venv, seed=seed, verbose=0, device="cpu",
+                    policy_kwargs=spec["policy_kwargs"] or None, **spec["algo_kwargs"])  # fmt: skip
+    eval_env = make_env(task)
+    fixed = P.Fixed()
+    total = int(spec["total_timesteps"])
+    t_start = time.perf_counter() - meta["wall_s"]
+
+    class Curve(BaseCallback):
+        def _on_step(self):
+            n = self.num_timesteps
+            for inf in self.locals.get("infos", []):
+                if "episode" in inf:
+                    meta["train_curve"].append([n, float(inf["episode"]["r"])])
+            if spec["eval_every"] and n // spec["eval_every"] > self._last_eval:
+                self._last_eval = n // spec["eval_every"]
+                ep = run_episode(eval_env, P.Schedule(self.model, algo), 0)
+                meta["curve"].append([n, ep["return"]])
+                if progress:
+                    print(f"    {task['name']} {algo} s{seed} {n}/{total}: "
+                          f"{ep['return']:.4g}", flush=True)  # fmt: skip
+            if n // spec["checkpoint_every"] > self._last_ckpt:
+                self._last_ckpt = n // spec["checkpoint_every"]
+                self.model.save(ckpt)
+                meta["wall_s"], meta["env_steps"] = time.perf_counter() - t_start, n
+                with open(meta_path, "w") as fh:
+                    json.dump(meta, fh)
+            return True
+
+        def _on_training_start(self):
+            n = self.model.num_timesteps
+            self._last_eval = n // spec["eval_every"] if spec["eval_every"] else 0
+            self._last_ckpt = n // spec["checkpoint_every"]
+
+    if not meta["curve"]:
+        meta["curve"].append([0, run_episode(eval_env, P.Schedule(model, algo), 0)["return"]])
+    meta["fixed_return"] = run_episode(eval_env, fixed, 0)["return"]
+    left = total - model.num_timesteps
+    if left > 0:
+        model.learn(total_timesteps=left, callback=Curve(), reset_num_timesteps=False)
+    model.save(path)
+    meta["wall_s"] = time.perf_counter() - t_start
+    meta["env_steps"] = int(model.num_timesteps)
+    meta.update(algo=algo, seed=seed, spec={k: v for k, v in spec.items()}, task=task["name"])
+    with open(meta_path, "w") as fh:
+        json.dump(meta, fh)
+    if os.path.exists(ckpt):
+        os.remove(ckpt)
+    venv.close()
+    eval_env.close()
+    return meta
+
+
+# --- evaluation of a task ---------------------------------------------------------------
+def _stats(values) -> dict:
+    v = np.asarray(values, dtype=float)
+    return {"mean": float(v.mean()), "std": float(v.std()), "n": int(v.size)}
+
+
+def run_task(cfg: dict, task: dict, only=None, do_train=False, timesteps=None,
+             n_seeds=None, do_recheck=True, progress=True) -> dict:  # fmt: skip
+    """Evaluate (and train) every policy of ``task``; returns the task's result dict."""
+    say = print if progress else (lambda *a, **k: None)
+    env = make_env(task)
+    u = env.unwrapped
+    res = {
+        "name": task["name"],
+        "env_id": task["env_id"],
+        "env_kwargs": task["env_kwargs"],
+        "fidelity": u.opts.fidelity,
+        "n_active": int(u.n_active),
+        "why": task.get("why", ""),
+        "room": task.get("room", ""),
+        "note": task.get("note", ""),
+        "policies": {},
+    }
+    old = _load_task_result(cfg, task["name"]) or {}
+    res["policies"].update(old.get("policies", {}))
+    trajectories = {}
+    for name in task["policies"]:
+        if only and name not in only:
+            continue
+        t0 = time.perf_counter()
+        if name in TRAINED:
+            spec = train_spec(cfg, task, name)
+            if timesteps:
+                spec["total_timesteps"] = int(timesteps)
+            seeds = list(range(n_seeds or spec["seeds"]))
+            eps, metas = [], []
+            for s in seeds:
+                path = model_path(cfg, task, name, s)
+                meta_path = path[:-4] + ".curve.json"
+                if do_train and not (os.path.exists(path) and os.path.exists(meta_path)
+                                     and timesteps is None):  # fmt: skip
+                    say(f"  train {task['name']} {name} seed {s}: "
+                        f"{spec['total_timesteps']} steps")  # fmt: skip
+                    train_model(task, name, s, spec, path, progress)
+                if not os.path.exists(path):
+                    continue
+                model = _algo_class(name).load(path, device="cpu")
+                ep = run_episode(env, P.Schedule(model, name), 0, keep_actions=True)
+                acts = ep.pop("actions")
+                meta = {}
+                if os.path.exists(meta_path):
+                    with open(meta_path) as fh:
+                        meta = json.load(fh)
+                ep.update(model=path, train_env_steps=meta.get("env_steps"),
+                          train_wall_s=meta.get("wall_s"), train_seed=s)  # fmt: skip
+                eps.append(ep)
+                metas.append(meta)
+                if not trajectories.get(name) or ep["return"] > max(
+                        e["return"] for e in eps[:-1]):  # fmt: skip
+                    trajectories[name] = acts
+            if not eps:
+                say(f"  {task['name']} {name}: no trained model (run with --train)")
+                continue
+            rec = {"kind": "trained", "episodes": eps, **_stats([e["return"] for e in eps])}
+            rec["train_env_steps"] = [m.get("env_steps") for m in metas]
+            rec["train_wall_s"] = [m.get("wall_s") for m in metas]
+            rec["curves"] = [m.get("curve", []) for m in metas]
+            rec["train_spec"] = {k: v for k, v in spec.items() if k != "seeds"}
+        else:
+            pol = P.make_scripted(name)
+            seeds = [0] if pol.deterministic and not u.opts.random_start else list(
+                range(task["seeds"]))  # fmt: skip
+            eps = []
+            for s in seeds:
+                ep = run_episode(env, P.make_scripted(name), s, keep_actions=True)
+                acts = ep.pop("actions")
+                if s == seeds[0]:
+                    trajectories[name] = acts
+                eps.append(ep)
+            rec = {"kind": "scripted", "episodes": eps, **_stats([e["return"] for e in eps])}
+            rec["deterministic"] = bool(pol.deterministic)
+        rec["eval_wall_s"] = time.perf_counter() - t0
+        res["policies"][name] = rec
+        say(f"  {task['name']} {name}: {rec['mean']:.4g} ± {rec['std']:.2g} (n={rec['n']})")
+    env.close()
+    fixed = res["policies"].get("fixed")
+    if fixed:
+        for rec in res["policies"].values():
+            rec["ratio_to_fixed"] = (rec["mean"] / fixed["mean"]) if fixed["mean"] > 0 else None
+    res["recheck"] = old.get("recheck")
+    if task["recheck"] and do_recheck and "fixed" in trajectories:
+        f_ret = res["policies"]["fixed"]["mean"]
+        chosen = {"fixed": trajectories["fixed"]}
+        for name, acts in trajectories.items():
+            if name != "fixed" and res["policies"][name]["mean"] > f_ret:
+                chosen[name] = acts
+        fids = task.get("recheck_fidelities") or ["rigid-frames", "elastic", "analytic"]
+        res["recheck"] = recheck(task, chosen, fids, progress=say)
+    return res
+
+
+def _task_json(cfg, name):
+    return os.path.join(cfg["results_dir"], f"{name}.json")
+
+
+def _load_task_result(cfg, name):
+    p = _task_json(cfg, name)
+    if os.path.exists(p):
+        with open(p) as fh:
+            return json.load(fh)
+    return None
+
+
+# --- report -------------------------------------------------------------------------------
+def _fmt(rec) -> str:
+    if rec is None:
+        return "—"
+    s = f"{rec['mean']:.3g}"
+    if rec["n"] > 1:
+        s += f" ± {rec['std']:.2g}"
+    return s + f" ({rec['n']})"
+
+
+def _hand_coded(pols: dict):
+    best = None
+    for name, rec in pols.items():
+        if rec["kind"] == "scripted" and name not in ("fixed", "random", "greedy"):
+            if best is None or rec["mean"] > best[1]["mean"]:
+                best = (name, rec)
+    return best
+
+
+def _survives(task_res: dict) -> str:
+    rc = task_res.get("recheck")
+    if not rc:
+        return ""
+    parts = []
+    for label, row in rc.items():
+        f = (row.get("fixed") or {}).get("return")
+        wins = [n for n, v in row.items() if n != "fixed" and v.get("return") is not None
+                and f is not None and v["return"] > f]  # fmt: skip
+        others = [n for n in row if n != "fixed"]
+        if not others:
+            continue
+        parts.append(f"{label}: {', '.join(wins) if wins else 'none'}")
+    return "; ".join(parts)
+
+
+def report_markdown(cfg: dict, results: list[dict], meta: dict) -> str:
+    cols = ["fixed", "random", "hand-coded", "greedy", "ppo", "sac"]
+    lines = [f"# {cfg['title']}", ""]
+    if cfg.get("intro"):
+        lines += [cfg["intro"].strip(), ""]
+    lines += [
+        "Return per episode (sum of rewards; mean ± std over seeds, the count in brackets: "
+        "trained policies are one deterministic evaluation episode per training seed; "
+        "deterministic scripted policies one episode). Ratio = best non-greedy policy / "
+        "fixed. Greedy is the one-step look-ahead, an upper reference that needs a copy of "
+        "the env per candidate.",
+        "",
+        "| task | fidelity | " + " | ".join(cols) + " | best / fixed | gain survives re-check |",
+        "|---|---|" + "---|" * len(cols) + "---|---|",
+    ]
+    for r in results:
+        pols = r["policies"]
+        cells = []
+        hc = _hand_coded(pols)
+        for c in cols:
+            if c == "hand-coded":
+                cells.append(f"{_fmt(hc[1])} {hc[0]}" if hc else "—")
+            else:
+                cells.append(_fmt(pols.get(c)))
+        fx = pols.get("fixed")
+        cand = [(n, v) for n, v in pols.items() if n not in ("fixed", "greedy")]
+        ratio = "—"
+        if fx and cand:
+            n, v = max(cand, key=lambda kv: kv[1]["mean"])
+            ratio = (
+                f"{v['mean'] / fx['mean']:.2f} ({n})"
+                if fx["mean"] > 0
+                else f"{v['mean'] - fx['mean']:+.3g} ({n}; difference, fixed <= 0)"
+            )
+        lines.append(f"| {r['name']} | {r['fidelity']} | " + " | ".join(cells)
+                     + f" | {ratio} | {_survives(r) or 'n/a (analytic)'} |")  # fmt: skip
+    lines += ["", "## Tasks", ""]
+    for r in results:
+        lines += [f"### {r['name']}", "", f"`{r['env_id']}` `{json.dumps(r['env_kwargs'])}`, "
+                  f"{r['n_active']} active modules.", ""]  # fmt: skip
+        if r.get("why"):
+            lines += [f"*Why:* {r['why'].strip()}", ""]
+        if r.get("room"):
+            lines += [f"*Room for learning:* {r['room'].strip()}", ""]
+        lines += ["| policy | return | ratio to fixed | force/module (tau/r) | stroke reached "
+                  "| steps | env steps to train | train wall (s) | eval wall (s) |",
+                  "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+        for name, v in r["policies"].items():
+            eps = v["episodes"]
+            ratio = v.get("ratio_to_fixed")
+            tr_steps = v.get("train_env_steps")
+            tr_wall = v.get("train_wall_s")
+            lines.append(
+                f"| {name} | {_fmt(v)} | {'—' if ratio is None else f'{ratio:.2f}'} | "
+                f"{np.mean([e['force'] for e in eps]):.3g} | "
+                f"{np.mean([e['stroke_fraction'] for e in eps]):.2f} | "
+                f"{np.mean([e['steps'] for e in eps]):.0f} | "
+                f"{'—' if not tr_steps else ', '.join(str(x) for x in tr_steps)} | "
+                f"{'—' if not tr_wall else ', '.join(f'{x:.0f}' for x in tr_wall if x)} | "
+                f"{v.get('eval_wall_s', 0):.1f} |"
+            )
+        if r.get("recheck"):
+            lines += ["", "Re-check (the same action trajectories, open loop):", "",
+                      "| setting | " + " | ".join(next(iter(r["recheck"].values()))) + " |",
+                      "|---|" + "---|" * len(next(iter(r["recheck"].values())))]  # fmt: skip
+            for label, row in r["recheck"].items():
+                cells = []
+                for v in row.values():
+                    if v.get("return") is None:
+                        cells.append(v.get("note", "—"))
+                        continue
+                    c = f"{v['return']:.4g}"
+                    if v.get("statuses"):
+                        c += " [" + ", ".join(f"{k} {n}" for k, n in v["statuses"].items()) + "]"
+                    cells.append(c)
+                lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        if r.get("note"):
+            lines += ["", r["note"].strip()]
+        lines += [""]
+        if any(v.get("curves") for v in r["policies"].values()):
+            lines += [f"![learning curves]({os.path.basename(cfg['results_dir'])}/"
+                      f"{r['name']}_curve.png)", ""]  # fmt: skip
+    lines += [
+        "## Reproduce",
+        "",
+        f"Commit `{meta.get('commit', '?')}`, generated {meta.get('created', '?')} UTC.",
+        "",
+        "```",
+        meta.get("command", ""),
+        "```",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def plot_curves(cfg: dict, r: dict) -> str | None:
+    curves = {n: v["curves"] for n, v in r["policies"].items() if v.get("curves")}
+    if not curves:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    for j, (name, cs) in enumerate(curves.items()):
+        col = f"C{j}"
+        for k, c in enumerate(cs):
+            if c:
+                a = np.asarray(c, dtype=float)
+                ax.plot(a[:, 0], a[:, 1], color=col, alpha=0.35, lw=1,
+                        label=f"{name} (per seed)" if k == 0 else None)  # fmt: skip
+    for name, ls in (("fixed", "--"), ("greedy", ":")):
+        if name in r["policies"]:
+            ax.axhline(r["policies"][name]["mean"], color="k", ls=ls, lw=1, label=name)
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("return (deterministic evaluation)")
+    ax.set_title(r["name"], fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = os.path.join(cfg["results_dir"], f"{r['name']}_curve.png")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_report(cfg: dict, command: str) -> dict:
+    results = [x for t in cfg["tasks"] if (x := _load_task_result(cfg, t["name"]))]
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                                text=True, check=False).stdout.strip()  # fmt: skip
+    except OSError:
+        commit = "?"
+    meta = {"commit": commit, "created": time.strftime("%Y-%m-%d %H:%M", time.gmtime()),
+            "command": command}  # fmt: skip
+    for r in results:
+        plot_curves(cfg, r)
+    doc = {"schema_version": SCHEMA_VERSION, "title": cfg["title"], **meta, "tasks": results}
+    os.makedirs(os.path.dirname(cfg["out_json"]) or ".", exist_ok=True)
+    with open(cfg["out_json"], "w") as fh:
+        json.dump(doc, fh, indent=1)
+    with open(cfg["out_md"], "w") as fh:
+        fh.write(report_markdown(cfg, results, meta))
+    return doc
+
+
+def main(argv=None) -> int:
+    from catomenv.errors import CatomenvError
+
+    p = argparse.ArgumentParser(description="RL benchmark: trained vs the paper's fixed rules")
+    p.add_argument("config", help="benchmark YAML, e.g. configs/rl_benchmark.yaml")
+    p.add_argument("--tasks", default=None, help="comma-separated task names (default all)")
+    p.add_argument("--policies", default=None, help="comma-separated policies (default all)")
+    p.add_argument("--train", action="store_true", help="train trained policies that are "
+                   "missing (with --timesteps: retrain)")  # fmt: skip
+    p.add_argument("--timesteps", type=int, default=None, help="override total_timesteps")
+    p.add_argument("--seeds", type=int, default=None, help="override the training seeds")
+    p.add_argument("--report-only", action="store_true", help="only rebuild the report")
+    p.add_argument("--no-recheck", action="store_true", help="skip the DEM re-checks")
+    p.add_argument("--no-progress", action="store_true")
+    a = p.parse_args(argv)
+    command = "python agents/benchmark.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    try:
+        cfg = load_config(a.config)
+        names = a.tasks.split(",") if a.tasks else [t["name"] for t in cfg["tasks"]]
+        known = {t["name"]: t for t in cfg["tasks"]}
+        bad = [n for n in names if n not in known]
+        if bad:
+            from catomenv.errors import ConfigError
+
+            raise ConfigError(f"--tasks {bad} unknown; the config has {sorted(known)}")
+        os.makedirs(cfg["results_dir"], exist_ok=True)
+        if not a.report_only:
+            only = set(a.policies.split(",")) if a.policies else None
+            for n in names:
+                print(f"task {n}", flush=True)
+                res = run_task(cfg, known[n], only, a.train, a.timesteps, a.seeds,
+                               not a.no_recheck, not a.no_progress)  # fmt: skip
+                with open(_task_json(cfg, n), "w") as fh:
+                    json.dump(res, fh, indent=1)
+        write_report(cfg, command)
+    except CatomenvError as exc:
+        print(f"benchmark: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {cfg['out_md']} and {cfg['out_json']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,93 @@
+# RL benchmark task suite (issue 13): do trained policies beat the paper's fixed scheduling
+# rules, where, and by how much?
+#   python agents/benchmark.py configs/rl_benchmark.yaml            # evaluate (load models)
+#   python agents/benchmark.py configs/rl_benchmark.yaml --train    # train missing models
+#   python agents/benchmark.py configs/rl_benchmark.yaml --tasks pump10-energy --train
+# Writes docs/rl-benchmark.md + docs/rl-benchmark.json, per task docs/rl-benchmark/<task>.json
+# and <task>_curve.png; models in agents/models/rl-benchmark/<task>/<algo>_s<seed>.zip
+# (re-evaluate one with: python agents/evaluate.py --model PATH).
+title: "RL benchmark: trained policies against the paper's fixed rules"
+intro: >
+  Each task is one env id with kwargs; each row says why learning has room there (or why it
+  should not). Every number below comes from the command at the end of this page; the DEM
+  rows are one deterministic episode per scripted policy (the DEM env has no randomness).
+seeds: 5
+models_dir: agents/models/rl-benchmark
+results_dir: docs/rl-benchmark
+out_md: docs/rl-benchmark.md
+out_json: docs/rl-benchmark.json
+train_defaults:
+  ppo:
+    total_timesteps: 60000
+    n_envs: 4
+    eval_every: 2000
+    checkpoint_every: 10000
+    policy_kwargs: {net_arch: [64, 64]}
+    algo_kwargs: {n_steps: 256, batch_size: 256, n_epochs: 10, learning_rate: 0.0003,
+                  gamma: 0.98, ent_coef: 0.0}
+  sac:
+    total_timesteps: 20000
+    n_envs: 1
+    eval_every: 2000
+    checkpoint_every: 5000
+    policy_kwargs: {net_arch: [64, 64]}
+    algo_kwargs: {learning_starts: 1000, batch_size: 256, gamma: 0.98, train_freq: 4,
+                  gradient_steps: 1}
+tasks:
+  - name: pump10-energy
+    env_id: catomenv/PumpActuator-v0
+    env_kwargs: {Nz: 10, mu: 0.04, task: push, w_energy: 0.8}
+    why: >
+      Push with an energy cost of 0.8 per unit of input work: the paper's rule spends +tau
+      on every module at every phase, also where a module's local efficiency is below
+      w_energy, so switching torque off there raises the return.
+    room: "yes: the rule ignores the energy cost"
+    policies: [fixed, random, release-pulse, greedy, ppo]
+  - name: pump10-lift-energy
+    env_id: catomenv/PumpActuator-v0
+    env_kwargs: {Nz: 10, mu: 0.04, task: lift, w_energy: 0.3}
+    payload_per_module: 0.35  # tau/r per module, below the scene's minimum capacity 0.42
+    why: >
+      Lift a payload of 0.35 tau/r per module (the fixed rule's capacity never falls below
+      0.42) with an energy cost of 0.3: full torque is more than the payload needs.
+    room: "yes: the smallest torque that carries the payload costs less energy"
+    policies: [fixed, random, min-torque, greedy, ppo]
+  - name: square8x2-lift-energy
+    env_id: catomenv/SquareActuator-v0
+    env_kwargs: {Nz: 8, Nx: 2, mu: 0.1, task: lift, w_energy: 0.3}
+    payload_per_module: 0.2  # tau/r per module; the capacity before the last row deactivates: 0.23
+    why: >
+      The square 8x2 (48 modules) lifting 0.2 tau/r per module with an energy cost of 0.3.
+    room: "yes: as on the pump, less torque carries the payload"
+    policies: [fixed, random, min-torque, paper_positive_work, greedy, ppo]
+  - name: pump6-push-control
+    env_id: catomenv/PumpActuator-v0
+    env_kwargs: {Nz: 6, mu: 0.04, task: push, w_energy: 0.0}
+    why: >
+      Control task: push without energy cost in the rigid model. The paper's rule (+tau
+      everywhere, index rule) is optimal by construction; nothing should beat it.
+    room: "no: the rigid model's optimum"
+    policies: [fixed, random, greedy, ppo]
+  - name: pump4-rigid-frames-mu0.3
+    env_id: catomenv/PumpActuator-v0
+    env_kwargs: {Nz: 4, mu: 0.3, task: push, w_energy: 0.0, fidelity: rigid-frames}
+    why: >
+      DEM with rigid frames, friction 0.3 (near mu-bar = 0.316): the fixed rule loses force
+      to friction locks that a different reconnection timing avoids.
+    room: "yes, if the gain survives the converged program"
+    policies: [fixed, release-pulse, greedy, ppo]
+    seeds: 1
+    train:
+      ppo: {total_timesteps: 8000, n_envs: 2, eval_every: 0, checkpoint_every: 1000,
+            algo_kwargs: {n_steps: 128, batch_size: 128}}
+    recheck: true
+  - name: pump10-elastic-mu0.2
+    env_id: catomenv/PumpActuator-v0
+    env_kwargs: {Nz: 10, mu: 0.2, task: push, w_energy: 0.0, fidelity: elastic}
+    why: >
+      Elastic DEM, friction 0.2: under the fixed rule the column jams at Delta H = 2r (the
+      bottom modules freeze with no contact); a release pulse after each cycle recovers it.
+    room: "yes, if the gain survives the converged program and the other fidelity"
+    policies: [fixed, release-pulse, greedy]
+    seeds: 1
+    recheck: true

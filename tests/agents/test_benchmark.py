@@ -1,0 +1,176 @@
+"""The RL benchmark harness (agents/benchmark.py, agents/policies.py, agents/evaluate.py
+--model): policies through the encoding-independent codec, look-ahead copies, the report
+schema. Small analytic scenes, a few seconds each."""
+
+import json
+import os
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+import catomenv  # noqa: F401
+from catomenv import analytic
+from catomenv.envs import spec
+from catomenv.errors import ConfigError
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.join(ROOT, "agents"))
+
+import benchmark as B  # noqa: E402
+import policies as P  # noqa: E402
+
+PUMP = "catomenv/PumpActuator-v0"
+
+
+def _episode(env, pol):
+    return B.run_episode(env, pol, 0, keep_actions=True)
+
+
+def test_fixed_policy_reproduces_the_paper_rule_and_eq6():
+    """Fixed through the codec = the env's own paper-rule action; on the push task without
+    energy cost its return is the sum of Eq. (6) forces per module over the increments."""
+    env = gym.make(PUMP, Nz=4, mu=0.04, w_energy=0.0)
+    u = env.unwrapped
+    ep = _episode(env, P.Fixed())
+    paper = spec.paper_rule_action(4) if hasattr(spec, "paper_rule_action") else np.ones(8)
+    for a in ep["actions"]:
+        np.testing.assert_array_equal(a, paper)
+    b = u.backend
+    H = u.opts.dH * np.arange(1, ep["steps"] + 1)
+    F = np.array([analytic.pump_force(h, b.r, b.tau, 4, 0.04) for h in H])
+    expect = float(np.sum(F / (4 * b.tau / b.r)))
+    assert ep["steps"] == 64 and ep["return"] == pytest.approx(expect, rel=1e-9)
+    assert ep["stroke_fraction"] == pytest.approx(1.0)
+
+
+def test_codec_zero_torque_draws_no_energy_and_release_releases():
+    env = gym.make(PUMP, Nz=3, w_energy=0.5)
+    obs, _ = env.reset(seed=0)
+    c = P.Codec(env)
+    _, _, _, _, info = env.step(c.encode(1.0, P.INDEX))
+    assert info["torque_work"] > 0
+    _, _, _, _, info = env.step(c.encode(0.0, P.INDEX))
+    assert info["torque_work"] == 0.0
+    obs, *_ = env.step(c.encode(1.0, P.RELEASE))
+    rel = env.unwrapped.observation_structure["released"]
+    assert np.all(obs[rel] == 1.0)
+
+
+@pytest.mark.parametrize(
+    "kw", [dict(w_energy=0.8), dict(task="lift", w_energy=0.3, payload=0.35 * 2 * 16e-12 / 65e-6)]
+)
+def test_lookahead_snapshot_restore_is_bit_identical_to_a_deep_copy(kw, monkeypatch):
+    """In-place snapshot/restore (analytic) and a deep copy per candidate (the DEM path)
+    choose the same actions and give the same return, bit for bit (first 12 steps)."""
+    env = gym.make(PUMP, Nz=2, max_steps=12, **kw)
+    a = _episode(env, P.Greedy())
+    monkeypatch.setattr(P.Lookahead, "begin", lambda self: setattr(self, "inplace", False))
+    b = _episode(env, P.Greedy())
+    assert a["return"] == b["return"] and a["steps"] == b["steps"]
+    for x, y in zip(a["actions"], b["actions"]):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_greedy_beats_fixed_with_an_energy_cost_and_ties_it_on_the_control_task():
+    env = gym.make(PUMP, Nz=4, mu=0.04, w_energy=0.8)
+    f, g = _episode(env, P.Fixed())["return"], _episode(env, P.Greedy())["return"]
+    assert g > f
+    env = gym.make(PUMP, Nz=4, mu=0.04, w_energy=0.0)
+    assert _episode(env, P.Greedy())["return"] == pytest.approx(_episode(env, P.Fixed())["return"])
+
+
+def test_min_torque_lifts_the_whole_stroke_with_less_torque():
+    kw = dict(Nz=4, task="lift", w_energy=0.3, payload=0.35 * 4 * 16e-12 / 65e-6)
+    env = gym.make(PUMP, **kw)
+    f, m = _episode(env, P.Fixed()), _episode(env, P.MinTorque())
+    assert m["stroke_fraction"] == pytest.approx(1.0) and f["stroke_fraction"] == pytest.approx(1.0)
+    assert m["return"] > f["return"]
+    tq = np.array([a[0::2] for a in m["actions"]])
+    fixed_u = P.Codec(env).fixed()[0]
+    assert np.all(tq <= fixed_u) and np.any(tq < fixed_u)
+
+
+def test_release_pulse_releases_once_per_completed_cycle():
+    env = gym.make(PUMP, Nz=3, n_cycles=3)
+    ep = _episode(env, P.ReleasePulse())
+    c = P.Codec(env)
+    rel = [k for k, a in enumerate(ep["actions"]) if np.array_equal(a, c.encode(1.0, P.RELEASE))]
+    spc = env.unwrapped.opts.steps_per_cycle
+    assert rel == [spc, 2 * spc]
+
+
+def _tiny_config(tmp_path):
+    cfg = {
+        "title": "tiny",
+        "seeds": 2,
+        "models_dir": str(tmp_path / "models"),
+        "results_dir": str(tmp_path / "res"),
+        "out_md": str(tmp_path / "bench.md"),
+        "out_json": str(tmp_path / "bench.json"),
+        "train_defaults": {
+            "ppo": {
+                "total_timesteps": 128,
+                "n_envs": 1,
+                "eval_every": 64,
+                "checkpoint_every": 64,
+                "algo_kwargs": {"n_steps": 64, "batch_size": 64, "n_epochs": 1},
+            }
+        },
+        "tasks": [
+            {
+                "name": "tiny-pump",
+                "env_id": PUMP,
+                "env_kwargs": {"Nz": 2, "w_energy": 0.8},
+                "why": "test",
+                "policies": ["fixed", "random", "greedy", "ppo"],
+            }
+        ],
+    }
+    path = tmp_path / "bench.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    return str(path)
+
+
+def test_benchmark_writes_the_report_schema_and_evaluate_reloads_the_model(tmp_path, capsys):
+    path = _tiny_config(tmp_path)
+    assert B.main([path, "--train", "--no-progress"]) == 0
+    doc = json.loads((tmp_path / "bench.json").read_text())
+    assert doc["schema_version"] == B.SCHEMA_VERSION and len(doc["tasks"]) == 1
+    t = doc["tasks"][0]
+    assert t["name"] == "tiny-pump" and t["fidelity"] == "analytic" and t["n_active"] == 2
+    pol = t["policies"]
+    assert set(pol) == {"fixed", "random", "greedy", "ppo"}
+    for name, rec in pol.items():
+        assert {"kind", "mean", "std", "n", "episodes", "ratio_to_fixed"} <= set(rec), name
+        assert rec["n"] == len(rec["episodes"])
+    assert pol["fixed"]["n"] == 1 and pol["random"]["n"] == 2 and pol["ppo"]["n"] == 2
+    assert pol["fixed"]["ratio_to_fixed"] == 1.0
+    assert pol["ppo"]["train_env_steps"] == [128, 128]
+    assert len(pol["ppo"]["curves"][0]) >= 2  # the untrained point and at least one more
+    md = (tmp_path / "bench.md").read_text()
+    assert "| tiny-pump | analytic |" in md and "tiny-pump_curve.png" in md
+    assert (tmp_path / "res" / "tiny-pump_curve.png").exists()
+    model = pol["ppo"]["episodes"][0]["model"]
+    from evaluate import evaluate_model
+
+    r = evaluate_model(model, path)
+    assert r["task"] == "tiny-pump" and r["model"] == r["recorded"]
+    assert r["fixed"] == pytest.approx(pol["fixed"]["mean"])
+    # re-running without --train loads the saved models: same numbers
+    assert B.main([path, "--no-progress", "--policies", "ppo"]) == 0
+    doc2 = json.loads((tmp_path / "bench.json").read_text())
+    assert doc2["tasks"][0]["policies"]["ppo"]["mean"] == pol["ppo"]["mean"]
+
+
+def test_benchmark_config_errors_name_the_problem(tmp_path):
+    path = _tiny_config(tmp_path)
+    cfg = yaml.safe_load(open(path))
+    cfg["tasks"][0]["policies"].append("telepathy")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(cfg))
+    with pytest.raises(ConfigError, match="telepathy"):
+        B.load_config(str(bad))
+    assert B.main([path, "--tasks", "nope", "--no-progress"]) == 2
