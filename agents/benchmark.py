@@ -122,7 +122,7 @@ def _n_active_of(task: dict) -> int:
 
     kw = {k: v for k, v in task["env_kwargs"].items() if k != "payload"}
     kw["fidelity"] = "analytic"  # same module count, cheap
-    env = gym.make(task["env_id"], **kw)
+    env = gym.make(resolve_env_id(task["env_id"]), **kw)
     n = env.unwrapped.n_active
     env.close()
     return n
@@ -145,12 +145,34 @@ def train_spec(cfg: dict, task: dict, algo: str) -> dict:
     return spec
 
 
-def make_env(task: dict, **override):
-    import gymnasium as gym
+def resolve_env_id(env_id: str) -> str:
+    """``env_id`` itself if registered; an id without a version (``catomenv/PumpActuator``)
+    becomes its latest registered version."""
+    import re
+
+    from gymnasium.envs.registration import registry
 
     import catomenv  # noqa: F401
 
-    return gym.make(task["env_id"], **{**task["env_kwargs"], **override})
+    if env_id in registry:
+        return env_id
+    base = re.sub(r"-v\d+$", "", env_id)
+    found = sorted(
+        (int(m.group(1)), k)
+        for k in registry
+        if (m := re.fullmatch(re.escape(base) + r"-v(\d+)", k))
+    )
+    if not found:
+        from catomenv.errors import ConfigError
+
+        raise ConfigError(f"env_id {env_id!r} is not registered")
+    return found[-1][1]
+
+
+def make_env(task: dict, **override):
+    import gymnasium as gym
+
+    return gym.make(resolve_env_id(task["env_id"]), **{**task["env_kwargs"], **override})
 
 
 # --- episodes -----------------------------------------------------------------------------
@@ -294,7 +316,7 @@ def train_model(task: dict, algo: str, seed: int, spec: dict, path: str,
     meta_path = path[:-4] + ".curve.json"
     set_random_seed(seed)
     kw = {**task["env_kwargs"], **spec["train_env_kwargs"]}
-    venv = make_single_vec_env(task["env_id"], kw, spec["n_envs"], seed)
+    venv = make_single_vec_env(resolve_env_id(task["env_id"]), kw, spec["n_envs"], seed)
     cls = _algo_class(algo)
     meta = {"curve": [], "train_curve": [], "wall_s": 0.0, "env_steps": 0}
     if os.path.exists(ckpt) and os.path.exists(meta_path):
@@ -368,7 +390,7 @@ def run_task(cfg: dict, task: dict, only=None, do_train=False, timesteps=None,
     u = env.unwrapped
     res = {
         "name": task["name"],
-        "env_id": task["env_id"],
+        "env_id": resolve_env_id(task["env_id"]),
         "env_kwargs": task["env_kwargs"],
         "fidelity": u.opts.fidelity,
         "n_active": int(u.n_active),

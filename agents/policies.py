@@ -102,11 +102,11 @@ def _walk(obj, path, out, seen, depth=0):
     for k, v in list(d.items()):
         if isinstance(v, np.ndarray):
             out.append(("array", v, v.copy()))
-        elif isinstance(v, (bool, int, float, np.generic)) and not isinstance(v, type):
-            out.append(("attr", (obj, k), v))
+        elif isinstance(v, (bool, int, float, str, np.generic)) or v is None:
+            out.append(("attr", (obj, k), v))  # immutable: saved as is
         elif isinstance(v, np.random.Generator):
             out.append(("rng", v, copy.deepcopy(v.bit_generator.state)))
-        elif isinstance(v, (list, dict, set, str, bytes)) or v is None:
+        elif isinstance(v, (list, dict, set, bytes)):
             continue  # configuration and caches (bound kernels), not step state
         elif not isinstance(v, _SKIP) and not callable(v):
             _walk(v, f"{path}.{k}", out, seen, depth + 1)

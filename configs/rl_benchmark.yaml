@@ -35,7 +35,7 @@ train_defaults:
                   gradient_steps: 1}
 tasks:
   - name: pump10-energy
-    env_id: catomenv/PumpActuator-v0
+    env_id: catomenv/PumpActuator
     env_kwargs: {Nz: 10, mu: 0.04, task: push, w_energy: 0.8}
     why: >
       Push with an energy cost of 0.8 per unit of input work: the paper's rule spends +tau
@@ -44,7 +44,7 @@ tasks:
     room: "yes: the rule ignores the energy cost"
     policies: [fixed, random, release-pulse, greedy, ppo]
   - name: pump10-lift-energy
-    env_id: catomenv/PumpActuator-v0
+    env_id: catomenv/PumpActuator
     env_kwargs: {Nz: 10, mu: 0.04, task: lift, w_energy: 0.3}
     payload_per_module: 0.35  # tau/r per module, below the scene's minimum capacity 0.42
     why: >
@@ -53,7 +53,7 @@ tasks:
     room: "yes: the smallest torque that carries the payload costs less energy"
     policies: [fixed, random, min-torque, greedy, ppo]
   - name: square8x2-lift-energy
-    env_id: catomenv/SquareActuator-v0
+    env_id: catomenv/SquareActuator
     env_kwargs: {Nz: 8, Nx: 2, mu: 0.1, task: lift, w_energy: 0.3}
     payload_per_module: 0.2  # tau/r per module; the capacity before the last row deactivates: 0.23
     why: >
@@ -61,7 +61,7 @@ tasks:
     room: "yes: as on the pump, less torque carries the payload"
     policies: [fixed, random, min-torque, paper_positive_work, greedy, ppo]
   - name: pump6-push-control
-    env_id: catomenv/PumpActuator-v0
+    env_id: catomenv/PumpActuator
     env_kwargs: {Nz: 6, mu: 0.04, task: push, w_energy: 0.0}
     why: >
       Control task: push without energy cost in the rigid model. The paper's rule (+tau
@@ -69,7 +69,7 @@ tasks:
     room: "no: the rigid model's optimum"
     policies: [fixed, random, greedy, ppo]
   - name: pump4-rigid-frames-mu0.3
-    env_id: catomenv/PumpActuator-v0
+    env_id: catomenv/PumpActuator
     env_kwargs: {Nz: 4, mu: 0.3, task: push, w_energy: 0.0, fidelity: rigid-frames}
     why: >
       DEM with rigid frames, friction 0.3 (near mu-bar = 0.316): the fixed rule loses force
@@ -82,7 +82,7 @@ tasks:
             algo_kwargs: {n_steps: 128, batch_size: 128}}
     recheck: true
   - name: pump10-elastic-mu0.2
-    env_id: catomenv/PumpActuator-v0
+    env_id: catomenv/PumpActuator
     env_kwargs: {Nz: 10, mu: 0.2, task: push, w_energy: 0.0, fidelity: elastic}
     why: >
       Elastic DEM, friction 0.2: under the fixed rule the column jams at Delta H = 2r (the

@@ -22,7 +22,7 @@ sys.path.insert(0, os.path.join(ROOT, "agents"))
 import benchmark as B  # noqa: E402
 import policies as P  # noqa: E402
 
-PUMP = "catomenv/PumpActuator-v0"
+PUMP = B.resolve_env_id("catomenv/PumpActuator")  # the latest version
 
 
 def _episode(env, pol):
@@ -122,7 +122,7 @@ def _tiny_config(tmp_path):
         "tasks": [
             {
                 "name": "tiny-pump",
-                "env_id": PUMP,
+                "env_id": "catomenv/PumpActuator",
                 "env_kwargs": {"Nz": 2, "w_energy": 0.8},
                 "why": "test",
                 "policies": ["fixed", "random", "greedy", "ppo"],
