@@ -443,6 +443,7 @@ def run_task(cfg: dict, task: dict, only=None, do_train=False, timesteps=None,
             rec["train_env_steps"] = [m.get("env_steps") for m in metas]
             rec["train_wall_s"] = [m.get("wall_s") for m in metas]
             rec["curves"] = [m.get("curve", []) for m in metas]
+            rec["train_curves"] = [m.get("train_curve", []) for m in metas]
             rec["train_spec"] = {k: v for k, v in spec.items() if k != "seeds"}
         else:
             pol = P.make_scripted(name)
@@ -631,16 +632,21 @@ def plot_curves(cfg: dict, r: dict) -> str | None:
     fig, ax = plt.subplots(figsize=(6, 3.6))
     for j, (name, cs) in enumerate(curves.items()):
         col = f"C{j}"
-        for k, c in enumerate(cs):
-            if c:
+        train = r["policies"][name].get("train_curves") or [[]] * len(cs)
+        for k, (c, tc) in enumerate(zip(cs, train)):
+            if len(c) > 1:
                 a = np.asarray(c, dtype=float)
-                ax.plot(a[:, 0], a[:, 1], color=col, alpha=0.35, lw=1,
-                        label=f"{name} (per seed)" if k == 0 else None)  # fmt: skip
+                ax.plot(a[:, 0], a[:, 1], color=col, alpha=0.5, lw=1,
+                        label=f"{name} (deterministic, per seed)" if k == 0 else None)  # fmt: skip
+            elif tc:  # no periodic evaluation (DEM): the training episodes' returns
+                a = np.asarray(tc, dtype=float)
+                ax.plot(a[:, 0], a[:, 1], ".", color=col, alpha=0.6, ms=3,
+                        label=f"{name} (training episodes)" if k == 0 else None)  # fmt: skip
     for name, ls in (("fixed", "--"), ("greedy", ":")):
         if name in r["policies"]:
             ax.axhline(r["policies"][name]["mean"], color="k", ls=ls, lw=1, label=name)
     ax.set_xlabel("env steps")
-    ax.set_ylabel("return (deterministic evaluation)")
+    ax.set_ylabel("return per episode")
     ax.set_title(r["name"], fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()

@@ -18,7 +18,7 @@ out_md: docs/rl-benchmark.md
 out_json: docs/rl-benchmark.json
 train_defaults:
   ppo:
-    total_timesteps: 60000
+    total_timesteps: 30000
     n_envs: 4
     eval_every: 2000
     checkpoint_every: 10000
@@ -43,6 +43,8 @@ tasks:
       w_energy, so switching torque off there raises the return.
     room: "yes: the rule ignores the energy cost"
     policies: [fixed, random, release-pulse, greedy, ppo]
+    train:
+      ppo: {total_timesteps: 40000}
   - name: pump10-lift-energy
     env_id: catomenv/PumpActuator
     env_kwargs: {Nz: 10, mu: 0.04, task: lift, w_energy: 0.3}
@@ -52,6 +54,8 @@ tasks:
       0.42) with an energy cost of 0.3: full torque is more than the payload needs.
     room: "yes: the smallest torque that carries the payload costs less energy"
     policies: [fixed, random, min-torque, greedy, ppo]
+    train:
+      ppo: {total_timesteps: 40000}
   - name: square8x2-lift-energy
     env_id: catomenv/SquareActuator
     env_kwargs: {Nz: 8, Nx: 2, mu: 0.1, task: lift, w_energy: 0.3}
@@ -60,6 +64,8 @@ tasks:
       The square 8x2 (48 modules) lifting 0.2 tau/r per module with an energy cost of 0.3.
     room: "yes: as on the pump, less torque carries the payload"
     policies: [fixed, random, min-torque, paper_positive_work, greedy, ppo]
+    train:
+      ppo: {total_timesteps: 30000}
   - name: pump6-push-control
     env_id: catomenv/PumpActuator
     env_kwargs: {Nz: 6, mu: 0.04, task: push, w_energy: 0.0}
@@ -68,6 +74,8 @@ tasks:
       everywhere, index rule) is optimal by construction; nothing should beat it.
     room: "no: the rigid model's optimum"
     policies: [fixed, random, greedy, ppo]
+    train:
+      ppo: {total_timesteps: 20000}
   - name: pump4-rigid-frames-mu0.3
     env_id: catomenv/PumpActuator
     env_kwargs: {Nz: 4, mu: 0.3, task: push, w_energy: 0.0, fidelity: rigid-frames}
