@@ -22,7 +22,10 @@ train_defaults:
     n_envs: 4
     eval_every: 2000
     checkpoint_every: 10000
-    policy_kwargs: {net_arch: [64, 64]}
+    # exploration around the paper's rule (the zero action): std 0.135; the default std 1
+    # makes 74 % of the sampled reconnection choices hold/release and PPO drifts below the
+    # rule (pump10-energy seed 0, 30k steps: 1.77 vs 3.07 at 16k steps with this setting)
+    policy_kwargs: {net_arch: [64, 64], log_std_init: -2.0}
     algo_kwargs: {n_steps: 256, batch_size: 256, n_epochs: 10, learning_rate: 0.0003,
                   gamma: 0.98, ent_coef: 0.0}
   sac:
