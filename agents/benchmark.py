@@ -52,7 +52,7 @@ SCHEMA_VERSION = 1
 TRAINED = ("ppo", "sac")
 CONFIG_KEYS = ("title", "seeds", "models_dir", "results_dir", "out_md", "out_json",
                "train_defaults", "tasks", "intro")  # fmt: skip
-TASK_KEYS = ("name", "env_id", "env_kwargs", "payload_per_module", "why", "room", "policies",
+TASK_KEYS = ("name", "env_id", "env_kwargs", "payload_per_module", "payload_of_capacity", "why", "room", "policies",
              "seeds", "train", "recheck", "recheck_fidelities", "note")  # fmt: skip
 TRAIN_KEYS = ("total_timesteps", "n_envs", "policy_kwargs", "algo_kwargs", "eval_every",
               "checkpoint_every", "seeds", "train_env_kwargs")  # fmt: skip
@@ -99,6 +99,8 @@ def load_config(path: str) -> dict:
             n = _n_active_of(t)
             unit = kw.get("tau", DEFAULT_TAU) / kw.get("r", DEFAULT_R)
             kw["payload"] = float(t["payload_per_module"]) * n * unit
+        if t.get("payload_of_capacity") is not None:
+            t["env_kwargs"]["payload"] = float(t["payload_of_capacity"]) * _capacity_of(t)
         t["seeds"] = check_int(f"{where}.seeds", t.get("seeds", cfg["seeds"]), 1, 100)
         t["train"] = dict(t.get("train") or {})
         for algo, spec in t["train"].items():
@@ -126,6 +128,23 @@ def _n_active_of(task: dict) -> int:
     n = env.unwrapped.n_active
     env.close()
     return n
+
+
+def _capacity_of(task: dict) -> float:
+    """The env's lift capacity (N): the rigid model's minimum force of the paper's rule
+    over the stroke (``env.unwrapped.lift_capacity``)."""
+    import gymnasium as gym
+
+    from catomenv.errors import ConfigError
+
+    kw = {k: v for k, v in task["env_kwargs"].items() if k != "payload"}
+    kw.update(fidelity="analytic", task="lift")
+    env = gym.make(resolve_env_id(task["env_id"]), **kw)
+    cap = getattr(env.unwrapped, "lift_capacity", None)
+    env.close()
+    if cap is None:
+        raise ConfigError(f"{task['name']}: payload_of_capacity needs an env with lift_capacity")
+    return float(cap)
 
 
 def train_spec(cfg: dict, task: dict, algo: str) -> dict:

@@ -69,6 +69,18 @@ tasks:
     policies: [fixed, random, min-torque, paper_positive_work, greedy, ppo]
     train:
       ppo: {total_timesteps: 30000}
+  - name: pump10-mu0.4-lift-above-capacity
+    env_id: catomenv/PumpActuator
+    env_kwargs: {Nz: 10, mu: 0.4, task: lift, w_energy: 0.0}
+    payload_of_capacity: 1.18  # x the fixed rule's rigid-model capacity over the stroke
+    why: >
+      Rigid model above the wedging friction mu-bar = 0.316: the column's force under the
+      paper's rule falls to 0.083 tau/r per module at the weakest point, so a payload 1.18x
+      that stalls the fixed rule at 25 % of the stroke.
+    room: "yes: other torque/reconnection patterns avoid the wedged configurations"
+    policies: [fixed, random, greedy, ppo]
+    train:
+      ppo: {total_timesteps: 40000}
   - name: pump6-push-control
     env_id: catomenv/PumpActuator
     env_kwargs: {Nz: 6, mu: 0.04, task: push, w_energy: 0.0}
