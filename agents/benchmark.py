@@ -52,8 +52,9 @@ SCHEMA_VERSION = 1
 TRAINED = ("ppo", "sac")
 CONFIG_KEYS = ("title", "seeds", "models_dir", "results_dir", "out_md", "out_json",
                "train_defaults", "tasks", "intro")  # fmt: skip
-TASK_KEYS = ("name", "env_id", "env_kwargs", "payload_per_module", "payload_of_capacity", "why", "room", "policies",
-             "seeds", "train", "recheck", "recheck_fidelities", "note")  # fmt: skip
+TASK_KEYS = ("name", "env_id", "env_kwargs", "payload_per_module", "payload_of_capacity",
+             "why", "room", "policies", "seeds", "train", "recheck", "recheck_fidelities",
+             "note")  # fmt: skip
 TRAIN_KEYS = ("total_timesteps", "n_envs", "policy_kwargs", "algo_kwargs", "eval_every",
               "checkpoint_every", "seeds", "train_env_kwargs")  # fmt: skip
 #: the units of the payload_per_module shortcut: tau / r of the scene (N)
