@@ -260,7 +260,8 @@ def use_converged_program(env, tolerance: float = 0.01) -> list:
     program (:func:`catomenv.measure.adaptive.measure_point`, ``tolerance``) instead of
     one fixed increment; returns the list the point statuses are appended to. Where a
     point is indeterminate (NaN force) the program's measured value is used and the
-    status says so."""
+    status says so. Everything else of the env step (controls, torque work, bond breaking
+    where the backend has it) is the backend's own."""
     from catomenv.measure.adaptive import Refinement, measure_point
 
     b = env.unwrapped.backend
@@ -277,7 +278,9 @@ def use_converged_program(env, tolerance: float = 0.01) -> list:
             statuses.append(p.status)
             return float(p.force) if math.isfinite(p.force) else float(p.measured)
 
-        return b._advance(run)
+        # backends with breakable weak bonds check them after the relaxed measurement
+        checked = getattr(b, "_measure_checked", None)
+        return b._advance((lambda: checked(run)) if checked else run)
 
     b.quasi_static_step = quasi_static_step
     return statuses
