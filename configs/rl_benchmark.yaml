@@ -45,9 +45,10 @@ tasks:
       on every module at every phase, also where a module's local efficiency is below
       w_energy, so switching torque off there raises the return.
     room: "yes: the rule ignores the energy cost"
-    policies: [fixed, random, release-pulse, greedy, ppo]
+    policies: [fixed, random, release-pulse, greedy, ppo, sac]
     train:
       ppo: {total_timesteps: 40000}
+      sac: {total_timesteps: 15000, seeds: 2}
   - name: pump10-lift-energy
     env_id: catomenv/PumpActuator
     env_kwargs: {Nz: 10, mu: 0.04, task: lift, w_energy: 0.3}
