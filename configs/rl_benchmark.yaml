@@ -105,6 +105,12 @@ tasks:
       ppo: {total_timesteps: 8000, n_envs: 2, eval_every: 0, checkpoint_every: 1000,
             algo_kwargs: {n_steps: 128, batch_size: 128}}
     recheck: true
+    note: >
+      For the pump, rigid-frames and elastic are the same DEM model (the pump's frames are
+      kinematic in the scene builder already; rigid-frames only drops kinematic-kinematic
+      rows, catomenv.fidelity.rigid_frames), so their re-check rows agree bit for bit by
+      construction; the informative re-checks are the converged program and the rigid
+      analytic model.
   - name: pump10-elastic-mu0.2
     env_id: catomenv/PumpActuator
     env_kwargs: {Nz: 10, mu: 0.2, task: push, w_energy: 0.0, fidelity: elastic}
@@ -115,3 +121,9 @@ tasks:
     policies: [fixed, release-pulse, greedy]
     seeds: 1
     recheck: true
+    note: >
+      For the pump, rigid-frames and elastic are the same DEM model (the pump's frames are
+      kinematic in the scene builder already; rigid-frames only drops kinematic-kinematic
+      rows, catomenv.fidelity.rigid_frames), so their re-check rows agree bit for bit by
+      construction; the informative re-checks are the converged program and the rigid
+      analytic model.
