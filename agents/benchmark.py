@@ -324,6 +324,37 @@ def _algo_class(algo: str):
     return {"ppo": PPO, "sac": SAC}[algo]
 
 
+def slim_save(model, path: str) -> None:
+    """Save an SB3 model for evaluation: the policy's weights with a fresh optimizer state
+    (no Adam moments: a third of the size; the .ckpt.zip checkpoints keep the full state)."""
+    pol = model.policy
+    opts = [k for k in ("optimizer", "actor.optimizer", "critic.optimizer") if _has(pol, k)]
+    for k in opts:
+        owner, name = _owner(pol, k)
+        old = getattr(owner, name)
+        setattr(owner, name, type(old)(old.param_groups[0]["params"], **{
+            key: v for key, v in old.defaults.items() if key != "params"}))  # fmt: skip
+    if hasattr(model, "ent_coef_optimizer") and model.ent_coef_optimizer is not None:
+        o = model.ent_coef_optimizer
+        model.ent_coef_optimizer = type(o)(o.param_groups[0]["params"], **o.defaults)
+    model.save(path)
+
+
+def _has(obj, dotted):
+    for part in dotted.split("."):
+        if not hasattr(obj, part):
+            return False
+        obj = getattr(obj, part)
+    return True
+
+
+def _owner(obj, dotted):
+    *head, last = dotted.split(".")
+    for part in head:
+        obj = getattr(obj, part)
+    return obj, last
+
+
 def train_model(task: dict, algo: str, seed: int, spec: dict, path: str,
                 progress: bool = True) -> dict:  # fmt: skip
     """Train ``algo`` on ``task`` with ``seed``; save ``path`` (+ ``.curve.json``: the
@@ -386,7 +417,7 @@ def train_model(task: dict, algo: str, seed: int, spec: dict, path: str,
     left = total - model.num_timesteps
     if left > 0:
         model.learn(total_timesteps=left, callback=Curve(), reset_num_timesteps=False)
-    model.save(path)
+    slim_save(model, path)
     meta["wall_s"] = time.perf_counter() - t_start
     meta["env_steps"] = int(model.num_timesteps)
     meta.update(algo=algo, seed=seed, spec={k: v for k, v in spec.items()}, task=task["name"])
@@ -593,7 +624,7 @@ def report_markdown(cfg: dict, results: list[dict], meta: dict) -> str:
         if r.get("room"):
             lines += [f"*Room for learning:* {r['room'].strip()}", ""]
         lines += ["| policy | return | ratio to fixed | force/module (tau/r) | stroke reached "
-                  "| steps | env steps to train | train wall (s) | eval wall (s) |",
+                  "| steps | env steps to train | train wall (s) | wall (s) |",
                   "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
         for name, v in r["policies"].items():
             eps = v["episodes"]
