@@ -564,18 +564,26 @@ def _hand_coded(pols: dict):
 
 
 def _survives(task_res: dict) -> str:
+    """The re-check in one cell: per setting the fixed rule's return and each other
+    policy's, marked + where it still beats the fixed rule and - where it does not."""
     rc = task_res.get("recheck")
     if not rc:
         return ""
+    own = {n: v["mean"] for n, v in task_res["policies"].items()}
     parts = []
     for label, row in rc.items():
-        f = (row.get("fixed") or {}).get("return")
-        wins = [n for n, v in row.items() if n != "fixed" and v.get("return") is not None
-                and f is not None and v["return"] > f]  # fmt: skip
-        others = [n for n in row if n != "fixed"]
-        if not others:
+        vals = {n: v.get("return") for n, v in row.items()}
+        if all(v is not None and own.get(n) == v for n, v in vals.items()):
+            parts.append(f"{label}: identical to the task's own run")
             continue
-        parts.append(f"{label}: {', '.join(wins) if wins else 'none'}")
+        f = vals.get("fixed")
+        cells = [f"fixed {f:.3g}" if f is not None else "fixed —"]
+        for n, v in vals.items():
+            if n == "fixed" or v is None:
+                continue
+            mark = "+" if f is not None and v > f else "-"
+            cells.append(f"{n} {v:.3g} {mark}")
+        parts.append(f"{label}: " + ", ".join(cells))
     return "; ".join(parts)
 
 
@@ -591,7 +599,7 @@ def report_markdown(cfg: dict, results: list[dict], meta: dict) -> str:
         "fixed. Greedy is the one-step look-ahead, an upper reference that needs a copy of "
         "the env per candidate.",
         "",
-        "| task | fidelity | " + " | ".join(cols) + " | best / fixed | gain survives re-check |",
+        "| task | fidelity | " + " | ".join(cols) + " | best / fixed | re-check (+ beats fixed) |",
         "|---|---|" + "---|" * len(cols) + "---|---|",
     ]
     for r in results:
@@ -614,7 +622,7 @@ def report_markdown(cfg: dict, results: list[dict], meta: dict) -> str:
                 else f"{v['mean'] - fx['mean']:+.3g} ({n}; difference, fixed <= 0)"
             )
         lines.append(f"| {r['name']} | {r['fidelity']} | " + " | ".join(cells)
-                     + f" | {ratio} | {_survives(r) or 'n/a (analytic)'} |")  # fmt: skip
+                     + f" | {ratio} | {_survives(r) or '— (rigid model)'} |")  # fmt: skip
     lines += ["", "## Tasks", ""]
     for r in results:
         lines += [f"### {r['name']}", "", f"`{r['env_id']}` `{json.dumps(r['env_kwargs'])}`, "
