@@ -521,14 +521,22 @@ def run_task(cfg: dict, task: dict, only=None, do_train=False, timesteps=None,
         for rec in res["policies"].values():
             rec["ratio_to_fixed"] = (rec["mean"] / fixed["mean"]) if fixed["mean"] > 0 else None
     res["recheck"] = old.get("recheck")
-    if task["recheck"] and do_recheck and "fixed" in trajectories:
+    if task["recheck"] and do_recheck and "fixed" in res["policies"]:
+        # the fixed rule's trajectory and every one that beats it; with --policies, the
+        # new trajectories are re-checked and merged into the rows kept from before
         f_ret = res["policies"]["fixed"]["mean"]
-        chosen = {"fixed": trajectories["fixed"]}
-        for name, acts in trajectories.items():
-            if name != "fixed" and res["policies"][name]["mean"] > f_ret:
-                chosen[name] = acts
-        fids = task.get("recheck_fidelities") or ["rigid-frames", "elastic", "analytic"]
-        res["recheck"] = recheck(task, chosen, fids, progress=say)
+        chosen = {n: a for n, a in trajectories.items()
+                  if n == "fixed" or res["policies"][n]["mean"] > f_ret}  # fmt: skip
+        if "fixed" not in chosen and not res["recheck"]:
+            ep = run_episode(make_env(task), P.Fixed(), 0, keep_actions=True)
+            chosen["fixed"] = ep["actions"]
+        if chosen:
+            fids = task.get("recheck_fidelities") or ["rigid-frames", "elastic", "analytic"]
+            new = recheck(task, chosen, fids, progress=say)
+            merged = {} if "fixed" in chosen else dict(res["recheck"] or {})
+            for label, row in new.items():
+                merged[label] = {**merged.get(label, {}), **row}
+            res["recheck"] = merged
     return res
 
 

@@ -118,8 +118,11 @@ tasks:
       Elastic DEM, friction 0.2: under the fixed rule the column jams at Delta H = 2r (the
       bottom modules freeze with no contact); a release pulse after each cycle recovers it.
     room: "yes, if the gain survives the converged program and the other fidelity"
-    policies: [fixed, release-pulse, greedy]
+    policies: [fixed, release-pulse, greedy, ppo]
     seeds: 1
+    train:
+      ppo: {total_timesteps: 6000, n_envs: 2, eval_every: 0, checkpoint_every: 1000,
+            algo_kwargs: {n_steps: 128, batch_size: 128}}
     recheck: true
     note: >
       For the pump, rigid-frames and elastic are the same DEM model (the pump's frames are
