@@ -677,13 +677,16 @@ def report_markdown(cfg: dict, results: list[dict], meta: dict) -> str:
         if any(v.get("curves") for v in r["policies"].values()):
             lines += [f"![learning curves]({os.path.basename(cfg['results_dir'])}/"
                       f"{r['name']}_curve.png)", ""]  # fmt: skip
+    cmds = [c for r in results for c in r.get("commands", [])]
     lines += [
         "## Reproduce",
         "",
-        f"Commit `{meta.get('commit', '?')}`, generated {meta.get('created', '?')} UTC.",
+        f"Report generated at commit `{meta.get('commit', '?')}`, {meta.get('created', '?')} "
+        f"UTC, by `{meta.get('command', '')}`. The runs behind the numbers (each task's JSON "
+        "keeps its own, in order):",
         "",
         "```",
-        meta.get("command", ""),
+        *dict.fromkeys(cmds),
         "```",
         "",
     ]
@@ -778,6 +781,8 @@ def main(argv=None) -> int:
                 print(f"task {n}", flush=True)
                 res = run_task(cfg, known[n], only, a.train, a.timesteps, a.seeds,
                                not a.no_recheck, not a.no_progress)  # fmt: skip
+                prev = (_load_task_result(cfg, n) or {}).get("commands", [])
+                res["commands"] = [*prev, command]
                 with open(_task_json(cfg, n), "w") as fh:
                     json.dump(res, fh, indent=1)
         write_report(cfg, command)

@@ -174,3 +174,38 @@ def test_benchmark_config_errors_name_the_problem(tmp_path):
     with pytest.raises(ConfigError, match="telepathy"):
         B.load_config(str(bad))
     assert B.main([path, "--tasks", "nope", "--no-progress"]) == 2
+
+
+SHIPPED = os.path.join(ROOT, "configs", "rl_benchmark.yaml")
+MODELS = os.path.join(ROOT, "agents", "models", "rl-benchmark")
+
+
+def test_shipped_config_validates():
+    cfg = B.load_config(SHIPPED)
+    names = [t["name"] for t in cfg["tasks"]]
+    assert len(names) >= 7 and "pump6-push-control" in names
+    for t in cfg["tasks"]:
+        assert t["why"].strip() and t["room"].strip(), t["name"]
+        fid = t["env_kwargs"].get("fidelity", "analytic")
+        assert t["recheck"] == (fid != "analytic"), t["name"]  # every DEM row is re-checked
+
+
+@pytest.mark.parametrize(
+    "task", ["pump10-energy", "pump10-lift-energy", "square8x2-lift-energy",
+             "pump10-mu0.4-lift-above-capacity", "pump6-push-control"],
+)
+def test_shipped_models_reproduce_the_recorded_returns(task):
+    """Anyone can re-evaluate the table: a shipped model (seed 0) gives the return the
+    benchmark recorded for it, on the current env."""
+    model = os.path.join(MODELS, task, "ppo_s0.zip")
+    if not os.path.exists(model):
+        pytest.skip(f"{model} not shipped")
+    from evaluate import evaluate_model
+
+    cwd = os.getcwd()
+    os.chdir(ROOT)  # the recorded model paths are relative to the repo
+    try:
+        r = evaluate_model(os.path.relpath(model, ROOT), SHIPPED)
+    finally:
+        os.chdir(cwd)
+    assert r["recorded"] is not None and r["model"] == pytest.approx(r["recorded"], rel=1e-9)
