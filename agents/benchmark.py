@@ -56,7 +56,7 @@ TASK_KEYS = ("name", "env_id", "env_kwargs", "payload_per_module", "payload_of_c
              "why", "room", "policies", "seeds", "train", "recheck", "recheck_fidelities",
              "note")  # fmt: skip
 TRAIN_KEYS = ("total_timesteps", "n_envs", "policy_kwargs", "algo_kwargs", "eval_every",
-              "checkpoint_every", "seeds", "train_env_kwargs")  # fmt: skip
+              "checkpoint_every", "seeds", "train_env_kwargs", "vec_env")  # fmt: skip
 #: the units of the payload_per_module shortcut: tau / r of the scene (N)
 DEFAULT_R, DEFAULT_TAU = 65e-6, 16e-12
 
@@ -162,6 +162,10 @@ def train_spec(cfg: dict, task: dict, algo: str) -> dict:
     spec.setdefault("checkpoint_every", 10_000)
     spec.setdefault("seeds", task["seeds"])
     spec.setdefault("train_env_kwargs", {})
+    # "dummy": SB3's DummyVecEnv of gym.make envs, what the shipped models were trained
+    # with (same seed, same model); "native": the native vector env (faster, where
+    # agents/train.py has it)
+    spec.setdefault("vec_env", "dummy")
     return spec
 
 
@@ -370,7 +374,12 @@ def train_model(task: dict, algo: str, seed: int, spec: dict, path: str,
     meta_path = path[:-4] + ".curve.json"
     set_random_seed(seed)
     kw = {**task["env_kwargs"], **spec["train_env_kwargs"]}
-    venv = make_single_vec_env(resolve_env_id(task["env_id"]), kw, spec["n_envs"], seed)
+    import inspect
+
+    vkw = {}
+    if "vec_env" in inspect.signature(make_single_vec_env).parameters:
+        vkw["vec_env"] = spec["vec_env"]
+    venv = make_single_vec_env(resolve_env_id(task["env_id"]), kw, spec["n_envs"], seed, **vkw)
     cls = _algo_class(algo)
     meta = {"curve": [], "train_curve": [], "wall_s": 0.0, "env_steps": 0}
     if os.path.exists(ckpt) and os.path.exists(meta_path):
