@@ -580,9 +580,25 @@ def _hand_coded(pols: dict):
     return best
 
 
+#: A converged re-check counts as verified only if at most this fraction of its points ended
+#: in ``budget`` or ``indeterminate`` (catomenv.measure.adaptive statuses).
+UNVERIFIED_FRACTION = 0.1
+
+
+def unverified(rec: dict) -> bool:
+    """True if a re-check episode's points are not mostly converged: more than
+    :data:`UNVERIFIED_FRACTION` of them ended in ``budget`` or ``indeterminate``."""
+    st = rec.get("statuses") or {}
+    n = sum(st.values())
+    bad = st.get("budget", 0) + st.get("indeterminate", 0)
+    return n > 0 and bad > UNVERIFIED_FRACTION * n
+
+
 def _survives(task_res: dict) -> str:
     """The re-check in one cell: per setting the fixed rule's return and each other
-    policy's, marked + where it still beats the fixed rule and - where it does not."""
+    policy's, marked + where it still beats the fixed rule, - where it does not, and ?
+    where the converged program left too many of either episode's points unconverged
+    (:func:`unverified`) for the comparison to count."""
     rc = task_res.get("recheck")
     if not rc:
         return ""
@@ -599,6 +615,8 @@ def _survives(task_res: dict) -> str:
             if n == "fixed" or v is None:
                 continue
             mark = "+" if f is not None and v > f else "-"
+            if (mark == "+" and unverified(row[n])) or unverified(row.get("fixed", {})):
+                mark = "?"  # the comparison rests on points the program could not converge
             cells.append(f"{n} {v:.3g} {mark}")
         parts.append(f"{label}: " + ", ".join(cells))
     return "; ".join(parts)
@@ -616,7 +634,8 @@ def report_markdown(cfg: dict, results: list[dict], meta: dict) -> str:
         "fixed. Greedy is the one-step look-ahead, an upper reference that needs a copy of "
         "the env per candidate.",
         "",
-        "| task | fidelity | " + " | ".join(cols) + " | best / fixed | re-check (+ beats fixed) |",
+        "| task | fidelity | " + " | ".join(cols) + " | best / fixed | re-check (+ beats fixed, "
+        f"- does not, ? more than {UNVERIFIED_FRACTION:.0%} of its points unconverged) |",
         "|---|---|" + "---|" * len(cols) + "---|---|",
     ]
     for r in results:

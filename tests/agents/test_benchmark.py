@@ -209,3 +209,18 @@ def test_shipped_models_reproduce_the_recorded_returns(task):
     finally:
         os.chdir(cwd)
     assert r["recorded"] is not None and r["model"] == pytest.approx(r["recorded"], rel=1e-9)
+
+
+def test_recheck_resting_on_unconverged_points_is_not_called_a_gain():
+    _survives, unverified = B._survives, B.unverified
+    ok = {"return": 30.0, "statuses": {"converged": 60, "refined": 4}}
+    bad = {"return": 40.0, "statuses": {"budget": 51, "converged": 13}}
+    assert not unverified(ok) and unverified(bad) and not unverified({"return": 1.0})
+    res = {"policies": {"fixed": {"mean": 20.0}, "ppo": {"mean": 35.0}, "pulse": {"mean": 36.0}},
+           "recheck": {"conv": {"fixed": ok, "ppo": bad,
+                                "pulse": {"return": 38.0, "statuses": {"converged": 64}}}}}
+    cell = _survives(res)
+    assert "ppo 40 ?" in cell and "pulse 38 +" in cell
+    res["recheck"]["conv"]["fixed"] = {"return": 45.0, "statuses": {"converged": 64}}
+    cell = _survives(res)
+    assert "ppo 40 -" in cell and "pulse 38 -" in cell
