@@ -54,7 +54,7 @@ CONFIG_KEYS = ("title", "seeds", "models_dir", "results_dir", "out_md", "out_jso
                "train_defaults", "tasks", "intro")  # fmt: skip
 TASK_KEYS = ("name", "env_id", "env_kwargs", "payload_per_module", "payload_of_capacity",
              "why", "room", "policies", "seeds", "train", "recheck", "recheck_fidelities",
-             "note")  # fmt: skip
+             "note", "multiagent")  # fmt: skip
 TRAIN_KEYS = ("total_timesteps", "n_envs", "policy_kwargs", "algo_kwargs", "eval_every",
               "checkpoint_every", "seeds", "train_env_kwargs", "vec_env")  # fmt: skip
 #: the units of the payload_per_module shortcut: tau / r of the scene (N)
@@ -115,7 +115,38 @@ def load_config(path: str) -> dict:
                     f"{list(TRAINED)} or a YAML schedule"
                 )
         t["recheck"] = bool(t.get("recheck", False))
+        t["multiagent"] = bool(t.get("multiagent", False))
+        if t["multiagent"]:
+            scene_of(t)  # a clear error for an env id without a PettingZoo view
+            bad = [a for a in t["train"] if a != "ppo"]
+            if bad:
+                raise ConfigError(f"{where}.train: multiagent tasks train ppo only (parameter-"
+                                  f"shared), not {bad}")  # fmt: skip
     return cfg
+
+
+#: env id (without version) -> the scene name of catomenv.parallel_env
+PARALLEL_SCENES = {"catomenv/SquareActuator": "square", "catomenv/PumpActuator": "pump",
+                   "catomenv/PrimitiveMI": "primitive"}  # fmt: skip
+
+
+def scene_of(task: dict) -> str:
+    """The ``catomenv.parallel_env`` scene of a multi-agent task's env id."""
+    from catomenv.errors import ConfigError
+
+    base = task["env_id"].split("-v")[0]
+    if base not in PARALLEL_SCENES:
+        raise ConfigError(f"{task['name']}: multiagent needs env_id one of "
+                          f"{sorted(PARALLEL_SCENES)}, got {task['env_id']!r}")  # fmt: skip
+    return PARALLEL_SCENES[base]
+
+
+def trained_policy(task: dict, model, name: str) -> P.BenchPolicy:
+    """The benchmark policy of a trained model: its flat action (single-agent) or, on a
+    ``multiagent`` task, the shared model applied to every module's local observation
+    (:class:`policies.SharedSchedule`); both act in the same Gymnasium env, so the return
+    is the same sum of rewards per episode."""
+    return (P.SharedSchedule if task.get("multiagent") else P.Schedule)(model, name)
 
 
 def _n_active_of(task: dict) -> int:
@@ -376,10 +407,22 @@ def train_model(task: dict, algo: str, seed: int, spec: dict, path: str,
     kw = {**task["env_kwargs"], **spec["train_env_kwargs"]}
     import inspect
 
-    vkw = {}
-    if "vec_env" in inspect.signature(make_single_vec_env).parameters:
-        vkw["vec_env"] = spec["vec_env"]
-    venv = make_single_vec_env(resolve_env_id(task["env_id"]), kw, spec["n_envs"], seed, **vkw)
+    # multi-agent: every agent of every copy is one row of SB3's batch, so SB3 counts
+    # agent steps; total_timesteps, eval_every, checkpoint_every and the reported env steps
+    # are env (scene) steps, SB3's count / n_agents
+    scale = 1
+    if task.get("multiagent"):
+        from stable_baselines3.common.vec_env import VecMonitor
+        from train import make_parallel_vec_env
+
+        venv = VecMonitor(make_parallel_vec_env(scene_of(task), kw, spec["n_envs"], seed))
+        scale = venv.num_envs // spec["n_envs"]
+    else:
+        vkw = {}
+        if "vec_env" in inspect.signature(make_single_vec_env).parameters:
+            vkw["vec_env"] = spec["vec_env"]
+        venv = make_single_vec_env(resolve_env_id(task["env_id"]), kw, spec["n_envs"], seed,
+                                   **vkw)  # fmt: skip
     cls = _algo_class(algo)
     meta = {"curve": [], "train_curve": [], "wall_s": 0.0, "env_steps": 0}
     if os.path.exists(ckpt) and os.path.exists(meta_path):
@@ -396,13 +439,15 @@ def train_model(task: dict, algo: str, seed: int, spec: dict, path: str,
 
     class Curve(BaseCallback):
         def _on_step(self):
-            n = self.num_timesteps
-            for inf in self.locals.get("infos", []):
+            n = self.num_timesteps // scale
+            infos = self.locals.get("infos", [])
+            # multi-agent: every agent's monitor sees the same shared-reward episode
+            for inf in infos[::scale]:
                 if "episode" in inf:
                     meta["train_curve"].append([n, float(inf["episode"]["r"])])
             if spec["eval_every"] and n // spec["eval_every"] > self._last_eval:
                 self._last_eval = n // spec["eval_every"]
-                ep = run_episode(eval_env, P.Schedule(self.model, algo), 0)
+                ep = run_episode(eval_env, trained_policy(task, self.model, algo), 0)
                 meta["curve"].append([n, ep["return"]])
                 if progress:
                     print(f"    {task['name']} {algo} s{seed} {n}/{total}: "
@@ -416,19 +461,22 @@ def train_model(task: dict, algo: str, seed: int, spec: dict, path: str,
             return True
 
         def _on_training_start(self):
-            n = self.model.num_timesteps
+            n = self.model.num_timesteps // scale
             self._last_eval = n // spec["eval_every"] if spec["eval_every"] else 0
             self._last_ckpt = n // spec["checkpoint_every"]
 
     if not meta["curve"]:
-        meta["curve"].append([0, run_episode(eval_env, P.Schedule(model, algo), 0)["return"]])
+        meta["curve"].append([0, run_episode(eval_env, trained_policy(task, model, algo),
+                                             0)["return"]])  # fmt: skip
     meta["fixed_return"] = run_episode(eval_env, fixed, 0)["return"]
-    left = total - model.num_timesteps
+    left = total * scale - model.num_timesteps
     if left > 0:
         model.learn(total_timesteps=left, callback=Curve(), reset_num_timesteps=False)
     slim_save(model, path)
     meta["wall_s"] = time.perf_counter() - t_start
-    meta["env_steps"] = int(model.num_timesteps)
+    meta["env_steps"] = int(model.num_timesteps // scale)
+    if scale > 1:
+        meta["agent_steps"] = int(model.num_timesteps)
     meta.update(algo=algo, seed=seed, spec={k: v for k, v in spec.items()}, task=task["name"])
     with open(meta_path, "w") as fh:
         json.dump(meta, fh)
@@ -460,6 +508,7 @@ def run_task(cfg: dict, task: dict, only=None, do_train=False, timesteps=None,
         "why": task.get("why", ""),
         "room": task.get("room", ""),
         "note": task.get("note", ""),
+        "multiagent": task["multiagent"],
         "policies": {},
     }
     old = _load_task_result(cfg, task["name"]) or {}
@@ -486,7 +535,7 @@ def run_task(cfg: dict, task: dict, only=None, do_train=False, timesteps=None,
                 if not os.path.exists(path):
                     continue
                 model = _algo_class(name).load(path, device="cpu")
-                ep = run_episode(env, P.Schedule(model, name), 0, keep_actions=True)
+                ep = run_episode(env, trained_policy(task, model, name), 0, keep_actions=True)
                 acts = ep.pop("actions")
                 meta = {}
                 if os.path.exists(meta_path):
@@ -662,7 +711,11 @@ def report_markdown(cfg: dict, results: list[dict], meta: dict) -> str:
     lines += ["", "## Tasks", ""]
     for r in results:
         lines += [f"### {r['name']}", "", f"`{r['env_id']}` `{json.dumps(r['env_kwargs'])}`, "
-                  f"{r['n_active']} active modules.", ""]  # fmt: skip
+                  f"{r['n_active']} active modules"
+                  + (" = agents: multi-agent (PettingZoo parallel view, local observations; "
+                     "ppo is one parameter-shared policy, evaluated in the Gymnasium env, so "
+                     "the return is the shared reward summed over the episode, as in every "
+                     "other row)." if r.get("multiagent") else "."), ""]  # fmt: skip
         if r.get("why"):
             lines += [f"*Why:* {r['why'].strip()}", ""]
         if r.get("room"):

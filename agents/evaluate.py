@@ -207,7 +207,7 @@ def evaluate_model(model: str, benchmark: str = "configs/rl_benchmark.yaml") -> 
     algo = meta.get("algo", "ppo")
     net = B._algo_class(algo).load(model, device="cpu")
     f = B.run_episode(env, P.Fixed(), 0)["return"]
-    m = B.run_episode(env, P.Schedule(net, algo), 0)["return"]
+    m = B.run_episode(env, B.trained_policy(task, net, algo), 0)["return"]
     env.close()
     rec = None
     prev = B._load_task_result(cfg, task["name"])

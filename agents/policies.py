@@ -21,6 +21,8 @@ write an action value by hand: they say what they want per module -- a torque fr
   with the largest one-step reward is taken (cost: one env step per candidate).
 * :class:`Schedule` -- any object with SB3's ``predict`` (a YAML schedule of
   :mod:`catomenv.baselines`, a trained SB3 model): its deterministic action.
+* :class:`SharedSchedule` -- a parameter-shared multi-agent SB3 model (one agent per
+  catom, local observations) acting in the Gymnasium env.
 
 Copies of the env: :func:`snapshot` / :func:`restore` save and restore the env state in
 place (every array and scalar the env step reads; bit-identical, tested), with
@@ -307,6 +309,24 @@ class Schedule(BenchPolicy):
         return np.asarray(a, dtype=np.float32)
 
 
+class SharedSchedule(BenchPolicy):
+    """A parameter-shared multi-agent model (trained on the PettingZoo view,
+    :func:`catomenv.parallel_env`) acting in the Gymnasium env: each step every module's
+    agent gets its local observation (:func:`catomenv.envs.parallel.local_observations`,
+    the parallel env's own) and the model's deterministic (u_tau, u_rec) for it are
+    interleaved into the flat action -- the same episode as in the parallel env, so the
+    return (the shared reward summed over the episode) is the single-agent env's."""
+
+    def __init__(self, model, name: str):
+        self.model, self.name = model, name
+
+    def act(self, obs):
+        from catomenv.envs.parallel import local_observations
+
+        a, _ = self.model.predict(local_observations(obs, self.codec.n), deterministic=True)
+        return np.asarray(a, dtype=np.float32).reshape(-1)
+
+
 #: scripted policy name -> factory
 SCRIPTED = {
     "fixed": Fixed,
@@ -361,6 +381,7 @@ __all__ = [
     "MinTorque",
     "Greedy",
     "Schedule",
+    "SharedSchedule",
     "SCRIPTED",
     "make_scripted",
     "is_scripted",

@@ -130,3 +130,38 @@ tasks:
       rows, catomenv.fidelity.rigid_frames), so their re-check rows agree bit for bit by
       construction; the informative re-checks are the converged program and the rigid
       analytic model.
+  # --- multi-agent (PettingZoo parallel view): one agent per active catom, local
+  # observations (its module row, the globals, its position in the module order), one
+  # parameter-shared PPO policy; evaluated in the Gymnasium env, so the return is the shared
+  # reward summed over the episode, comparable with every single-agent row
+  - name: pump6-energy-multiagent
+    env_id: catomenv/PumpActuator
+    env_kwargs: {Nz: 6, mu: 0.04, task: push, w_energy: 0.8}
+    multiagent: true
+    why: >
+      Multi-agent pump Nz = 6 (6 agents), push with an energy cost of 0.8: as on
+      pump10-energy, the paper's rule spends +tau on every module also where its local
+      efficiency is below w_energy; whether to spend torque is a per-module decision a
+      module can take from its own row (phase, contact force) and the globals.
+    room: "yes: the rule ignores the energy cost (greedy 8.40 vs fixed 5.63)"
+    policies: [fixed, random, greedy, ppo]
+    seeds: 5
+    train:
+      # env (scene) steps; SB3 sees n_agents rows per env step
+      ppo: {total_timesteps: 40000, n_envs: 2, eval_every: 2000, checkpoint_every: 10000,
+            algo_kwargs: {n_steps: 128, batch_size: 256}}
+  - name: square4x1-energy-multiagent
+    env_id: catomenv/SquareActuator
+    env_kwargs: {Nz: 4, Nx: 1, mu: 0.1, task: push, w_energy: 0.8}
+    multiagent: true
+    why: >
+      Multi-agent square 4x1 (8 agents), push with an energy cost of 0.8. In the rigid
+      model almost every active module's work is worth its cost here: the one-step greedy
+      look-ahead gains 1.5 % over the fixed rule, so this is a near-control task.
+    room: "little: greedy 8.64 vs fixed 8.51; a shared policy should match the rule"
+    policies: [fixed, random, greedy, ppo]
+    seeds: 5
+    train:
+      # env (scene) steps; SB3 sees n_agents rows per env step
+      ppo: {total_timesteps: 40000, n_envs: 2, eval_every: 2000, checkpoint_every: 10000,
+            algo_kwargs: {n_steps: 128, batch_size: 256}}

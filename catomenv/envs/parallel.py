@@ -33,6 +33,24 @@ from .spec import N_GLOBAL_FEATURES, N_MODULE_FEATURES
 N_LOCAL = N_MODULE_FEATURES + N_GLOBAL_FEATURES + 1
 
 
+def local_observations(obs: np.ndarray, n: int) -> np.ndarray:
+    """The (n, N_LOCAL) float32 local observations of the n agents from the Gymnasium
+    env's flat observation ``obs``: per agent its module row, the globals and its position
+    ``i / max(n - 1, 1)`` (what :meth:`CatomParallelEnv.step` hands each agent; a
+    parameter-shared policy run on the Gymnasium env sees exactly this)."""
+    obs = np.asarray(obs, dtype=np.float32)
+    if obs.shape != (N_MODULE_FEATURES * n + N_GLOBAL_FEATURES,):
+        raise ConfigError(
+            f"obs must have shape ({N_MODULE_FEATURES * n + N_GLOBAL_FEATURES},) for n = {n} "
+            f"modules, got {obs.shape}"
+        )
+    out = np.empty((n, N_LOCAL), dtype=np.float32)
+    out[:, :N_MODULE_FEATURES] = obs[: N_MODULE_FEATURES * n].reshape(n, N_MODULE_FEATURES)
+    out[:, N_MODULE_FEATURES:-1] = obs[N_MODULE_FEATURES * n :]
+    out[:, -1] = np.arange(n) / max(n - 1, 1)
+    return out
+
+
 def _env_class(scene: str) -> type[CatomEnv]:
     from .primitive import PrimitiveMIEnv
     from .pump import PumpActuatorEnv
@@ -63,7 +81,6 @@ class CatomParallelEnv(ParallelEnv):
         self.agents: list[str] = []
         self._obs_space = spaces.Box(-1.0, 1.0, shape=(N_LOCAL,), dtype=np.float32)
         self._act_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        self._pos = (np.arange(n) / max(n - 1, 1)).astype(np.float32)
         self._action = np.zeros(2 * n, dtype=np.float32)
         self._last_obs = np.zeros(self.env.observation_space.shape, dtype=np.float32)
 
@@ -76,17 +93,8 @@ class CatomParallelEnv(ParallelEnv):
         return self._act_space
 
     def _split(self, obs: np.ndarray) -> dict:
-        n = self.env.n_active
-        rows = obs[: N_MODULE_FEATURES * n].reshape(n, N_MODULE_FEATURES)
-        g = obs[N_MODULE_FEATURES * n :]
-        out = {}
-        for i, a in enumerate(self.possible_agents):
-            local = np.empty(N_LOCAL, dtype=np.float32)
-            local[:N_MODULE_FEATURES] = rows[i]
-            local[N_MODULE_FEATURES:-1] = g
-            local[-1] = self._pos[i]
-            out[a] = local
-        return out
+        local = local_observations(obs, self.env.n_active)
+        return {a: local[i] for i, a in enumerate(self.possible_agents)}
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         """Start an episode; ``options`` as the Gymnasium env's (``{"elongation": m}``).
