@@ -130,6 +130,66 @@ tasks:
       rows, catomenv.fidelity.rigid_frames), so their re-check rows agree bit for bit by
       construction; the informative re-checks are the converged program and the rigid
       analytic model.
+  # --- single-agent tasks added by i13-tasks (multi-agent tasks follow) ---
+  - name: square8x2-push-control
+    env_id: catomenv/SquareActuator
+    env_kwargs: {Nz: 8, Nx: 2, mu: 0.1, task: push, w_energy: 0.0}
+    why: >
+      Second control task: the square 8x2 pushing without energy cost in the rigid model,
+      mu = 0.1 (<= 0.3, no wedging). Every module's force is non-negative at +tau and the
+      highest-index reconnection keeps the most modules engaged, so the paper's rule
+      maximises the force at every increment; nothing should beat it.
+    room: "no: the rigid model's optimum (the issue: nothing beats fixed at mu <= 0.3)"
+    policies: [fixed, random, paper_positive_work, greedy, ppo]
+    train:
+      ppo: {total_timesteps: 20000}
+  - name: square4x1-elastic-energy
+    env_id: catomenv/SquareActuator
+    env_kwargs: {Nz: 4, Nx: 1, mu: 0.1, task: push, w_energy: 0.8, fidelity: elastic}
+    why: >
+      The square 4x1 at elastic DEM fidelity with an energy cost of 0.8 per unit of input
+      work: the paper's rule spends +tau on every module at every step, also where the
+      module's local efficiency (force work / torque work) is below w_energy, so switching
+      its torque off there raises the return (issue: fixed 7.30, 8.59 by torque only where
+      the local efficiency exceeds w_energy).
+    room: "yes: the rule ignores the energy cost, if the gain survives the re-check"
+    policies: [fixed, random, paper_positive_work, elastic_positive_work, greedy, ppo]
+    seeds: 1
+    train:
+      ppo: {total_timesteps: 6000, n_envs: 2, eval_every: 0, checkpoint_every: 2000,
+            seeds: 2, algo_kwargs: {n_steps: 128, batch_size: 128}}
+    recheck: true
+    note: >
+      DEM: one deterministic episode per scripted policy (random: one seed). The shipped
+      paper_positive_work schedule (no torque at phase >= 0.75) never fires here: the DEM
+      modules' phase peaks at 0.74 under load; elastic_positive_work switches at 0.6. The
+      one-step greedy look-ahead loses to the fixed rule (it collapses at half stroke): the
+      energy saved by a torque switched off shows in one step, the force lost only later.
+      PPO: two seeds, a short run each (what fitted in this round's time box). The
+      re-check re-runs the trajectories with the converged program and at rigid-frames /
+      analytic fidelity.
+  - name: pump4-rigid-frames-mu0.3-lift
+    env_id: catomenv/PumpActuator
+    env_kwargs: {Nz: 4, mu: 0.3, task: lift, w_energy: 0.0, fidelity: rigid-frames}
+    why: >
+      The DEM pump lift above mu = 0.2: rigid frames, friction 0.3 (near mu-bar = 0.316),
+      lifting the env's default payload (0.8 x the rigid model's capacity of the paper's
+      rule over the stroke). The fixed rule loses force to friction locks in the DEM
+      (its push twin collapses at 39 of 64 steps); under a payload a lock stalls the lift.
+    room: "yes, if the gain survives the converged program and the rigid model"
+    policies: [fixed, release-pulse, min-torque, greedy, ppo]
+    seeds: 1
+    train:
+      ppo: {total_timesteps: 16000, n_envs: 2, eval_every: 0, checkpoint_every: 2000,
+            seeds: 2, algo_kwargs: {n_steps: 128, batch_size: 128}}
+    recheck: true
+    note: >
+      For the pump, rigid-frames and elastic are the same DEM model (the pump's frames are
+      kinematic in the scene builder already), so their re-check rows agree bit for bit by
+      construction; the informative re-checks are the converged program and the rigid
+      analytic model. min-torque and the one-step greedy look-ahead follow the fixed rule
+      into its lock (the lock is not visible one step ahead). PPO: two seeds, a short run
+      each (what fitted in this round's time box).
   # --- multi-agent (PettingZoo parallel view): one agent per active catom, local
   # observations (its module row, the globals, its position in the module order), one
   # parameter-shared PPO policy; evaluated in the Gymnasium env, so the return is the shared

@@ -188,11 +188,15 @@ def test_shipped_config_validates():
         assert t["why"].strip() and t["room"].strip(), t["name"]
         fid = t["env_kwargs"].get("fidelity", "analytic")
         assert t["recheck"] == (fid != "analytic"), t["name"]  # every DEM row is re-checked
+    # the issue's two control tasks where the fixed rule is optimal (pump and square)
+    control = [t["env_id"] for t in cfg["tasks"] if t["room"].strip().startswith("no")]
+    assert any("Pump" in e for e in control) and any("Square" in e for e in control)
 
 
 @pytest.mark.parametrize(
     "task", ["pump10-energy", "pump10-lift-energy", "square8x2-lift-energy",
-             "pump10-mu0.4-lift-above-capacity", "pump6-push-control"],
+             "pump10-mu0.4-lift-above-capacity", "pump6-push-control",
+             "square8x2-push-control"],
 )
 def test_shipped_models_reproduce_the_recorded_returns(task):
     """Anyone can re-evaluate the table: a shipped model (seed 0) gives the return the
@@ -224,3 +228,26 @@ def test_recheck_resting_on_unconverged_points_is_not_called_a_gain():
     res["recheck"]["conv"]["fixed"] = {"return": 45.0, "statuses": {"converged": 64}}
     cell = _survives(res)
     assert "ppo 40 -" in cell and "pulse 38 -" in cell
+
+
+def test_elastic_positive_work_schedule_switches_torque_off_late_in_the_roll():
+    """configs/schedules/elastic_positive_work.yaml (square4x1-elastic-energy's hand-coded
+    row): +tau and the index rule below phase 0.6, no torque (index rule) from 0.6 on,
+    whatever the module's status."""
+    pol = P.make_scripted("elastic_positive_work")
+    env = gym.make(B.resolve_env_id("catomenv/SquareActuator"), Nz=4, Nx=1, w_energy=0.8)
+    obs, _ = env.reset(seed=0)
+    n = env.unwrapped.n_active
+    obs = np.zeros_like(obs)
+    m = obs[: n * spec.N_MODULE_FEATURES].reshape(n, spec.N_MODULE_FEATURES)
+    phases = np.linspace(-0.5, 0.9, n)
+    m[:, spec.PHASE] = phases
+    m[::2, spec.ENGAGED] = 1.0
+    m[1::2, spec.STUCK] = 1.0
+    a = pol.act(obs)
+    late = phases >= 0.6
+    assert late.any() and (~late).any()
+    np.testing.assert_allclose(spec.torque_fraction(a[0::2]), np.where(late, 0.0, 1.0))
+    np.testing.assert_array_equal(a[1::2], spec.RECONNECT_TO_U[P.INDEX])
+    _, _, _, _, info = env.step(a)
+    assert np.isfinite(info["torque_work"])
