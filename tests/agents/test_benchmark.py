@@ -196,14 +196,15 @@ def test_shipped_config_validates():
 @pytest.mark.parametrize(
     "task", ["pump10-energy", "pump10-lift-energy", "square8x2-lift-energy",
              "pump10-mu0.4-lift-above-capacity", "pump6-push-control",
-             "square8x2-push-control"],
+             "square8x2-push-control", "pump6-energy-multiagent",
+             "square4x1-energy-multiagent"],
 )
 def test_shipped_models_reproduce_the_recorded_returns(task):
-    """Anyone can re-evaluate the table: a shipped model (seed 0) gives the return the
-    benchmark recorded for it, on the current env."""
+    """Anyone can re-evaluate the table: a shipped model (seed 0; the parameter-shared one
+    for the multi-agent tasks) gives the return the benchmark recorded for it, on the
+    current env."""
     model = os.path.join(MODELS, task, "ppo_s0.zip")
-    if not os.path.exists(model):
-        pytest.skip(f"{model} not shipped")
+    assert os.path.exists(model), f"{model} is not shipped"
     from evaluate import evaluate_model
 
     cwd = os.getcwd()

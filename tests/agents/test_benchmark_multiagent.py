@@ -112,21 +112,5 @@ def test_shared_schedule_acts_per_module():
     np.testing.assert_array_equal(pol.act(obs), [0.0, 0.0, 0.5, 0.0, 1.0, 0.0])
 
 
-SHIPPED = os.path.join(ROOT, "configs", "rl_benchmark.yaml")
-MODELS = os.path.join(ROOT, "agents", "models", "rl-benchmark")
-
-
-@pytest.mark.parametrize("task", ["pump6-energy-multiagent", "square4x1-energy-multiagent"])
-def test_shipped_shared_models_reproduce_the_recorded_returns(task):
-    model = os.path.join(MODELS, task, "ppo_s0.zip")
-    if not os.path.exists(model):
-        pytest.skip(f"{model} not shipped")
-    from evaluate import evaluate_model
-
-    cwd = os.getcwd()
-    os.chdir(ROOT)  # the recorded model paths are relative to the repo
-    try:
-        r = evaluate_model(os.path.relpath(model, ROOT), SHIPPED)
-    finally:
-        os.chdir(cwd)
-    assert r["recorded"] is not None and r["model"] == pytest.approx(r["recorded"], rel=1e-9)
+# The shipped shared models are re-evaluated by
+# tests/agents/test_benchmark.py::test_shipped_models_reproduce_the_recorded_returns.
