@@ -20,15 +20,22 @@ Config keys (YAML mapping):
 * ``env_id``: a registered id (e.g. ``catomenv/PumpActuator-v1``); ``env_kwargs``: its
   kwargs (scene size, mu, task, w_energy, ...).
 * ``multiagent`` (default false): train one parameter-shared policy over the PettingZoo
-  ``catomenv.parallel_env`` (one agent per active catom) through SuperSuit; then
-  ``scene`` ("square" | "pump" | "primitive") replaces ``env_id``. PPO only.
-* ``n_envs`` (default 4): copies in the SB3 VecEnv (single-agent) or SuperSuit copies.
+  ``catomenv.parallel_env`` (one agent per active catom, every agent of every copy one
+  row of SB3's batch); then ``scene`` ("square" | "pump" | "primitive") replaces
+  ``env_id``. PPO only.
+* ``n_envs`` (default 4): copies of the scene in the SB3 VecEnv (multi-agent: SB3 sees
+  ``n_envs * n_active`` rows).
 * ``vec_env`` (default "native"): the single-agent SB3 VecEnv -- "native": the env's
   native vector env (``gym.make_vec(..., vectorization_mode="vector_entry_point")``,
   one kernel call per step at the analytic fidelity, the threaded DEM vector env at the
   DEM ones) through :class:`catomenv.integrations.sb3.NativeVecEnv` and SB3's
   ``VecMonitor``; "dummy": SB3's ``DummyVecEnv`` of ``gym.make`` envs (Monitor-wrapped).
-  Same seeds (copy i: seed + i) and the same numbers either way.
+  Same seeds (copy i: seed + i) and the same numbers either way. Multi-agent:
+  "native" (default): :class:`catomenv.integrations.sb3.NativeMultiAgentVecEnv`, the rows
+  of every copy from the native vector env (analytic: one kernel call per step; DEM: the
+  DEM vector env); "supersuit": SuperSuit's ``pettingzoo_env_to_vec_env_v1`` and
+  ``concat_vec_envs_v1``, one Python parallel env per copy (the fallback; same rows,
+  :func:`make_multiagent_vec_env`). Both wrapped in ``VecMonitor``.
 * ``total_timesteps``, ``seed``, ``policy`` (default "MlpPolicy"), ``policy_kwargs``,
   ``algo_kwargs`` (passed to the SB3 constructor), ``out`` (output directory, default
   ``out/train/<config name>``).
@@ -107,7 +114,9 @@ def load_config(path: str) -> dict:
         raise ConfigError(f"{path}: env_id is required (or multiagent: true with scene)")
     cfg["env_kwargs"] = dict(cfg.get("env_kwargs") or {})
     cfg["n_envs"] = check_int("n_envs", cfg.get("n_envs", 4), 1, 1024)
-    cfg["vec_env"] = check_choice("vec_env", cfg.get("vec_env", "native"), ("native", "dummy"))
+    cfg["vec_env"] = check_choice("vec_env", cfg.get("vec_env", "native"),
+                                  ("native", "supersuit") if cfg["multiagent"] else
+                                  ("native", "dummy"))  # fmt: skip
     cfg["total_timesteps"] = check_int("total_timesteps", cfg.get("total_timesteps", 50_000), 1)
     cfg["seed"] = check_int("seed", cfg.get("seed", 0), 0)
     cfg["policy"] = cfg.get("policy", "MlpPolicy")
@@ -170,21 +179,44 @@ def make_single_vec_env(env_id: str, env_kwargs: dict, n_envs: int, seed: int,
 
 
 class _SeedableConcat:
-    """Give SuperSuit's ConcatVecEnv the ``seed`` method SB3's wrapper forwards to."""
+    """SuperSuit's ConcatVecEnv with SB3's VecEnv conventions (what
+    :class:`catomenv.integrations.sb3.NativeMultiAgentVecEnv` has): ``seed(s)`` seeds
+    copy ``c`` with ``s + c`` at the next reset, and every row's info carries
+    ``"TimeLimit.truncated"`` (truncated and not terminated; SB3's PPO bootstraps from
+    ``terminal_observation`` there), which SuperSuit's SB3 wrapper drops, and the dones
+    are bool (SuperSuit's are uint8, which SB3's ``VecNormalize`` uses as an index:
+    ``returns[dones] = 0`` zeroed rows 0 and 1 instead of the rows that ended)."""
 
     def __init__(self, venv):
         self._venv = venv
+        self._seed = None
+        self._actions = None
 
     def __getattr__(self, name):
         return getattr(self._venv, name)
 
     def seed(self, seed=None):
-        self._venv.reset(seed=seed)
+        self._seed = seed
         return [seed] * self._venv.num_envs
+
+    def reset(self, seed=None, options=None):
+        seed, self._seed = (self._seed if seed is None else seed), None
+        return self._venv.reset(seed=seed, options=options)
+
+    def step_async(self, actions):
+        self._actions = actions
+
+    def step_wait(self):
+        obs, rew, term, trunc, infos = self._venv.step(self._actions)
+        term, trunc = term.astype(np.bool_), trunc.astype(np.bool_)
+        for info, tm, tc in zip(infos, term.tolist(), trunc.tolist()):
+            info["TimeLimit.truncated"] = tc and not tm
+        return obs, rew, term, trunc, infos
 
 
 def make_parallel_vec_env(scene: str, env_kwargs: dict, n_envs: int, seed: int):
-    """Parameter-shared multi-agent training env: PettingZoo -> SuperSuit -> SB3 VecEnv.
+    """Parameter-shared multi-agent training env through SuperSuit (``vec_env:
+    supersuit``): PettingZoo -> SuperSuit -> SB3 VecEnv, one Python env per copy.
 
     Every agent (active catom) of every copy is one row of the SB3 batch.
     """
@@ -196,6 +228,22 @@ def make_parallel_vec_env(scene: str, env_kwargs: dict, n_envs: int, seed: int):
     venv = ss.pettingzoo_env_to_vec_env_v1(penv)
     venv = ss.concat_vec_envs_v1(venv, n_envs, num_cpus=0, base_class="stable_baselines3")
     venv.venv = _SeedableConcat(venv.venv)
+    venv.seed(seed)
+    return venv
+
+
+def make_multiagent_vec_env(scene: str, env_kwargs: dict, n_envs: int, seed: int,
+                            vec_env: str = "native"):  # fmt: skip
+    """Parameter-shared multi-agent SB3 VecEnv of ``n_envs`` copies (copy c seeded seed + c)
+    with one row per (copy, agent): :class:`catomenv.integrations.sb3.NativeMultiAgentVecEnv`
+    over the scene's native vector env (``vec_env = "native"``) or SuperSuit's copies of
+    the PettingZoo env (``"supersuit"``, :func:`make_parallel_vec_env`); the same rows
+    either way (except ``info["elongation"]`` at an episode end, see the native class)."""
+    if vec_env == "supersuit":
+        return make_parallel_vec_env(scene, env_kwargs, n_envs, seed)
+    from catomenv.integrations.sb3 import make_native_multiagent_vec_env
+
+    venv = make_native_multiagent_vec_env(scene, n_envs, **env_kwargs)
     venv.seed(seed)
     return venv
 
@@ -263,7 +311,10 @@ def train_sb3(cfg: dict, progress: bool = True, resume: str | None = None):
     _write_config(cfg)
     set_random_seed(cfg["seed"])
     if cfg["multiagent"]:
-        venv = make_parallel_vec_env(cfg["scene"], cfg["env_kwargs"], cfg["n_envs"], cfg["seed"])
+        from stable_baselines3.common.vec_env import VecMonitor
+
+        venv = VecMonitor(make_multiagent_vec_env(cfg["scene"], cfg["env_kwargs"], cfg["n_envs"],
+                                                  cfg["seed"], cfg.get("vec_env", "native")))
     else:
         venv = make_single_vec_env(cfg["env_id"], cfg["env_kwargs"], cfg["n_envs"], cfg["seed"],
                                    cfg.get("vec_env", "native"))  # fmt: skip

@@ -38,16 +38,32 @@ def local_observations(obs: np.ndarray, n: int) -> np.ndarray:
     env's flat observation ``obs``: per agent its module row, the globals and its position
     ``i / max(n - 1, 1)`` (what :meth:`CatomParallelEnv.step` hands each agent; a
     parameter-shared policy run on the Gymnasium env sees exactly this)."""
-    obs = np.asarray(obs, dtype=np.float32)
+    obs = np.asarray(obs)
     if obs.shape != (N_MODULE_FEATURES * n + N_GLOBAL_FEATURES,):
         raise ConfigError(
             f"obs must have shape ({N_MODULE_FEATURES * n + N_GLOBAL_FEATURES},) for n = {n} "
             f"modules, got {obs.shape}"
         )
-    out = np.empty((n, N_LOCAL), dtype=np.float32)
-    out[:, :N_MODULE_FEATURES] = obs[: N_MODULE_FEATURES * n].reshape(n, N_MODULE_FEATURES)
-    out[:, N_MODULE_FEATURES:-1] = obs[N_MODULE_FEATURES * n :]
-    out[:, -1] = np.arange(n) / max(n - 1, 1)
+    return local_observations_batch(obs[None], n)[0]
+
+
+def local_observations_batch(obs: np.ndarray, n: int) -> np.ndarray:
+    """:func:`local_observations` of every copy of a vector env at once: ``obs`` (N,
+    n_obs) -> (N, n, N_LOCAL) float32, ``out[c, i]`` the local observation of agent ``i``
+    of copy ``c`` (the rows :class:`catomenv.integrations.sb3.NativeMultiAgentVecEnv`
+    hands SB3, ``out.reshape(N * n, N_LOCAL)``)."""
+    obs = np.asarray(obs, dtype=np.float32)
+    n_obs = N_MODULE_FEATURES * n + N_GLOBAL_FEATURES
+    if obs.ndim != 2 or obs.shape[1] != n_obs:
+        raise ConfigError(f"obs must have shape (N, {n_obs}) for n = {n} modules, "
+                          f"got {obs.shape}")  # fmt: skip
+    N = obs.shape[0]
+    out = np.empty((N, n, N_LOCAL), dtype=np.float32)
+    out[:, :, :N_MODULE_FEATURES] = obs[:, : N_MODULE_FEATURES * n].reshape(
+        N, n, N_MODULE_FEATURES
+    )
+    out[:, :, N_MODULE_FEATURES:-1] = obs[:, None, N_MODULE_FEATURES * n :]
+    out[:, :, -1] = np.arange(n) / max(n - 1, 1)
     return out
 
 

@@ -64,7 +64,9 @@ def _dispatch(name: str):
     if len({len(x) for x in sigs}) != 1:
         raise TypeError(f"the mechanisms' {name}() differ in their parameters: {sigs}")
     args = ", ".join(sigs[0])  # called positionally
-    ns: dict = {}
+    # __name__: the stub's __module__, so pickle finds it by reference (without it pickle
+    # searches every module for the name, and SuperSuit's module __getattr__ raises there)
+    ns: dict = {"__name__": __name__}
     exec(f"def {name}({args}):\n    raise TypeError('{name}() is Numba-only')", ns)
     exec(f"def typing({args}):\n    return pick({args.split(',')[0]})", ns)
     generic = ns[name]

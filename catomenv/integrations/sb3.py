@@ -39,13 +39,17 @@ def make_native_vec_env(env_id: str, n_envs: int, **env_kwargs) -> NativeVecEnv:
 
 def split_infos(info: dict, n: int) -> list[dict[str, Any]]:
     """Per-copy info dicts of a batched vector-env info (the keys whose ``_key`` mask is
-    set for the copy; numpy scalars as Python scalars)."""
+    set for the copy), with the types of a single env's info: a scalar key's numpy values
+    as Python scalars, a per-module key ((N, n) array) as the copy's (n,) row, same dtype."""
     out: list[dict[str, Any]] = [{} for _ in range(n)]
     for k, v in info.items():
         if k.startswith("_"):
             continue
         m = info.get("_" + k)
-        vals = v.tolist() if isinstance(v, np.ndarray) and v.dtype != object else list(v)
+        if isinstance(v, np.ndarray) and v.dtype != object:
+            vals = list(v) if v.ndim > 1 else v.tolist()
+        else:
+            vals = list(v)
         if m is None:
             for i in range(n):
                 out[i][k] = vals[i]
@@ -124,4 +128,153 @@ class NativeVecEnv(VecEnv):
         return [None for _ in range(self.num_envs)]
 
 
-__all__ = ["NativeVecEnv", "make_native_vec_env", "split_infos"]
+
+
+# --- multi-agent: every (copy, agent) one row -------------------------------------------
+def make_native_multiagent_vec_env(scene: str, n_envs: int, **env_kwargs
+                                   ) -> NativeMultiAgentVecEnv:  # fmt: skip
+    """:class:`NativeMultiAgentVecEnv` over the native vector env of ``n_envs`` copies of
+    ``scene`` ("square" | "pump" | "primitive"; :func:`catomenv.envs.vector.make_vector`:
+    the analytic kernel or the DEM vector env by ``fidelity``) with the kwargs of
+    :func:`catomenv.parallel_env` (the Gymnasium env's; a DEM vector env also takes
+    ``threads``, the analytic one ``n_chunks``)."""
+    from ..envs.vector import make_vector
+    from ..validation import check_choice
+
+    check_choice("scene", scene, ("square", "pump", "primitive"))
+    return NativeMultiAgentVecEnv(make_vector(scene, n_envs, **env_kwargs))
+
+
+class NativeMultiAgentVecEnv(VecEnv):
+    """Parameter-shared multi-agent SB3 ``VecEnv`` over a native vector env ``venv`` of N
+    copies with n active modules: row ``c * n + i`` is agent ``catom_i`` of copy ``c``.
+
+    Each copy is a :class:`catomenv.envs.parallel.CatomParallelEnv` (the per-copy
+    definition), and a row is what SuperSuit's ``pettingzoo_env_to_vec_env_v1`` ->
+    ``concat_vec_envs_v1(..., base_class="stable_baselines3")`` makes of it
+    (``agents/train.py``'s ``vec_env: supersuit``), stepped without a Python env per copy:
+
+    * observation: the agent's local observation, ``Box(-1, 1, (N_LOCAL,), float32)``
+      (:func:`catomenv.envs.parallel.local_observations_batch` of the copies' flat
+      observations); action ``Box(-1, 1, (2,), float32)`` = its module's (u_tau, u_rec)
+      (rounded to float32, as the parallel env does);
+    * reward: the copy's reward (float32), the same on its n rows; done: the copy's
+      terminated or truncated;
+    * info: the copy's step info (the single env's keys and types, one dict per row),
+      ``"TimeLimit.truncated"`` (truncated and not terminated) on every row and step, as
+      SB3's ``DummyVecEnv``; when the copy's episode ends, ``"terminal_observation"``
+      (the row's last local observation) and the copy is reset in the same step (its
+      reset observation returned, its reset info in :attr:`reset_infos`, rows as above).
+
+    One difference from the SuperSuit rows (tests/integrations/test_sb3_multiagent.py):
+    SuperSuit's ``MarkovVectorEnv`` merges the reset info into the last step's info, so
+    its ``info["elongation"]`` at an episode end is the next episode's start; here it is
+    the elongation the episode ended at (m), as every SB3 VecEnv has it, and the start is
+    in ``reset_infos``. ``seed(s)``: copy ``c`` is seeded ``s + c`` at the next reset (as
+    SuperSuit's concatenated copies and SB3's VecEnvs). SB3's ``VecMonitor`` and
+    ``VecNormalize`` wrap it as any VecEnv (VecMonitor counts each row's episode: n per
+    copy episode, with the shared return).
+    """
+
+    def __init__(self, venv):
+        from gymnasium import spaces
+
+        from ..envs.parallel import N_LOCAL
+
+        self.venv = venv
+        u = venv.unwrapped
+        self.n_copies = int(venv.num_envs)
+        self.n_agents = int(u.n_active)
+        self.possible_agents = [f"catom_{i}" for i in range(self.n_agents)]
+        self.render_mode = None
+        self._actions = None
+        self._seed: int | None = None
+        obs_space = spaces.Box(-1.0, 1.0, shape=(N_LOCAL,), dtype=np.float32)
+        act_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        super().__init__(self.n_copies * self.n_agents, obs_space, act_space)
+
+    def _rows(self, obs: np.ndarray) -> np.ndarray:
+        from ..envs.parallel import local_observations_batch
+
+        return local_observations_batch(obs, self.n_agents).reshape(self.num_envs, -1)
+
+    def _row_infos(self, copy_infos: list[dict]) -> list[dict]:
+        n = self.n_agents
+        return [dict(ci) for ci in copy_infos for _ in range(n)]
+
+    def seed(self, seed: int | None = None) -> list[int | None]:
+        """Copy ``c`` is seeded ``seed + c`` at the next :meth:`reset` (None: unseeded);
+        returns the seed of every row."""
+        self._seed = None if seed is None else int(seed)
+        n = self.n_agents
+        return [None if seed is None else self._seed + c
+                for c in range(self.n_copies) for _ in range(n)]  # fmt: skip
+
+    def reset(self):
+        opts = [o for o in self._options if o]
+        if opts and any(o != opts[0] for o in opts):
+            from ..errors import ConfigError
+
+            raise ConfigError("set_options: every row must get the same reset options")
+        obs, info = self.venv.reset(seed=self._seed, options=opts[0] if opts else None)
+        self._seed = None
+        self._reset_options()
+        self.reset_infos = self._row_infos(split_infos(info, self.n_copies))
+        return self._rows(obs)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = actions
+
+    def step_wait(self):
+        N, n = self.n_copies, self.n_agents
+        a = np.asarray(self._actions, dtype=np.float32).reshape(N, 2 * n)
+        obs, rew, term, trunc, info = self.venv.step(a)
+        done = term | trunc
+        cinfos = split_infos(info, N)
+        for ci, t in zip(cinfos, (trunc & ~term).tolist()):
+            ci["TimeLimit.truncated"] = t
+        infos = self._row_infos(cinfos)
+        rows = self._rows(obs)
+        if done.any():
+            obs2, rinfo = self.venv.reset(options={"reset_mask": done.copy()})
+            rows2 = self._rows(obs2)
+            rs = split_infos(rinfo, N)
+            for c in np.flatnonzero(done).tolist():
+                for r in range(c * n, (c + 1) * n):
+                    infos[r]["terminal_observation"] = rows[r].copy()
+                    self.reset_infos[r] = dict(rs[c])
+                rows[c * n : (c + 1) * n] = rows2[c * n : (c + 1) * n]
+        return (rows, np.repeat(rew.astype(np.float32), n), np.repeat(done, n), infos)
+
+    def close(self) -> None:
+        self.venv.close()
+
+    # -- attribute access: the copies' vector env (one object for every row)
+    def _targets(self, indices) -> list[int]:
+        return list(range(self.num_envs)) if indices is None else (
+            [indices] if isinstance(indices, int) else list(indices))  # fmt: skip
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        """The attribute of the native vector env (the same for every row)."""
+        if attr_name == "render_mode":
+            return [None for _ in self._targets(indices)]
+        value = getattr(self.venv.unwrapped, attr_name)
+        return [value for _ in self._targets(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        setattr(self.venv.unwrapped, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
+        """Calls the method of the native vector env once; its result for every row."""
+        out = getattr(self.venv.unwrapped, method_name)(*method_args, **method_kwargs)
+        return [out for _ in self._targets(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False for _ in self._targets(indices)]
+
+    def get_images(self):
+        return [None for _ in range(self.num_envs)]
+
+
+__all__ = ["NativeVecEnv", "NativeMultiAgentVecEnv", "make_native_vec_env",
+           "make_native_multiagent_vec_env", "split_infos"]  # fmt: skip

@@ -1,0 +1,192 @@
+"""Native multi-agent SB3 VecEnv (one row per copy and agent) over the native vector envs:
+the rows SuperSuit makes of the PettingZoo env (same seeds, through episode ends), each
+copy a CatomParallelEnv rollout, and PPO (with VecMonitor / VecNormalize) trains the same
+model on either path."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("supersuit")
+
+import catomenv  # noqa: E402
+from catomenv.envs.parallel import N_LOCAL, local_observations, local_observations_batch  # noqa: E402
+from catomenv.errors import ConfigError  # noqa: E402
+from catomenv.integrations.sb3 import (  # noqa: E402
+    NativeMultiAgentVecEnv,
+    make_native_multiagent_vec_env,
+    split_infos,
+)
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "agents"))
+from train import load_config, make_multiagent_vec_env  # noqa: E402
+
+CASES = [
+    ("pump", {"Nz": 4, "max_steps": 7, "random_start": True, "w_energy": 0.2}, 3, 30),
+    ("square", {"Nz": 4, "Nx": 1, "task": "lift", "max_steps": 9}, 2, 30),
+    ("pump", {"Nz": 2, "fidelity": "rigid-frames", "max_steps": 3}, 2, 8),
+]
+
+
+def _same_value(x, y, what):
+    """Equal value and type (ndarray: dtype and shape, bitwise)."""
+    if isinstance(y, np.ndarray):
+        assert isinstance(x, np.ndarray) and x.dtype == y.dtype, what
+        np.testing.assert_array_equal(x, y, err_msg=what)
+    else:
+        assert type(x) is type(y) and x == y, (what, x, y)
+
+
+def _actions(rng, rows):
+    a = rng.uniform(-1, 1, (rows, 2)).astype(np.float32)
+    a[:, 1] = np.where(rng.random(rows) < 0.8, 0.0, a[:, 1])  # mostly the index rule
+    return a
+
+
+@pytest.mark.parametrize("scene,kw,N,steps", CASES)
+def test_rows_equal_supersuit_rows(scene, kw, N, steps):
+    nat = make_multiagent_vec_env(scene, kw, N, seed=3, vec_env="native")
+    sup = make_multiagent_vec_env(scene, kw, N, seed=3, vec_env="supersuit")
+    assert isinstance(nat, NativeMultiAgentVecEnv)
+    n = nat.n_agents
+    assert nat.num_envs == sup.num_envs == N * n
+    assert nat.observation_space == sup.observation_space
+    assert nat.action_space == sup.action_space
+    np.testing.assert_array_equal(nat.reset(), sup.reset())
+    assert nat.reset_infos == sup.reset_infos
+    rng = np.random.default_rng(0)
+    n_done = n_trunc = 0
+    for _ in range(steps):
+        a = _actions(rng, nat.num_envs)
+        on, rn, dn, inn = nat.step(a)
+        os_, rs, ds, ins = sup.step(a)
+        np.testing.assert_array_equal(on, os_)
+        assert on.dtype == os_.dtype == np.float32
+        np.testing.assert_array_equal(rn, rs)
+        assert rn.dtype == rs.dtype == np.float32
+        np.testing.assert_array_equal(dn, ds)
+        for r, (x, y) in enumerate(zip(inn, ins)):
+            assert set(x) == set(y), set(x) ^ set(y)
+            for k in y:
+                if k == "elongation" and ds[r]:
+                    # SuperSuit merges the reset info into the last step's info: its
+                    # elongation is the next start, ours the end (the start: reset_infos)
+                    assert y[k] == nat.reset_infos[r][k]
+                    continue
+                _same_value(x[k], y[k], k)
+            assert ("terminal_observation" in x) == bool(dn[r])
+            n_trunc += x["TimeLimit.truncated"]
+        n_done += int(dn.sum())
+    assert n_done >= N * n  # every copy ended an episode
+    if scene == "square":  # lift with a short limit: episodes end by truncation too
+        assert n_trunc > 0
+    nat.close()
+    sup.close()
+
+
+@pytest.mark.parametrize("scene,kw,N,steps", [CASES[0], CASES[2]])
+def test_each_copy_is_a_parallel_env_rollout(scene, kw, N, steps):
+    nat = make_native_multiagent_vec_env(scene, N, **kw)
+    nat.seed(5)
+    rows = nat.reset()
+    n = nat.n_agents
+    pes = [catomenv.parallel_env(scene, **kw) for _ in range(N)]
+    for c, pe in enumerate(pes):
+        obs, infos = pe.reset(seed=5 + c)
+        assert pe.agents == nat.possible_agents
+        for i, ag in enumerate(pe.agents):
+            np.testing.assert_array_equal(rows[c * n + i], obs[ag])
+            assert nat.reset_infos[c * n + i] == infos[ag]
+    rng = np.random.default_rng(1)
+    ended = 0
+    for _ in range(steps):
+        a = _actions(rng, nat.num_envs)
+        rows, rew, done, infos = nat.step(a)
+        for c, pe in enumerate(pes):
+            acts = {ag: a[c * n + i] for i, ag in enumerate(pe.agents)}
+            obs, r, term, trunc, pinfo = pe.step(acts)
+            for i, ag in enumerate(pe.possible_agents):
+                row = c * n + i
+                assert rew[row] == np.float32(r[ag])
+                assert done[row] == (term[ag] or trunc[ag])
+                assert infos[row]["TimeLimit.truncated"] == (trunc[ag] and not term[ag])
+                for k, v in pinfo[ag].items():
+                    _same_value(infos[row][k], v, k)
+                assert set(infos[row]) - set(pinfo[ag]) <= {"TimeLimit.truncated",
+                                                            "terminal_observation"}
+            if not pe.agents:  # the copy's episode ended: its rows hold the reset
+                ended += 1
+                for i, ag in enumerate(pe.possible_agents):
+                    np.testing.assert_array_equal(infos[c * n + i]["terminal_observation"],
+                                                  obs[ag])  # fmt: skip
+                obs, rinfo = pe.reset()
+                for i, ag in enumerate(pe.possible_agents):
+                    assert nat.reset_infos[c * n + i] == rinfo[ag]
+            for i, ag in enumerate(pe.possible_agents):
+                np.testing.assert_array_equal(rows[c * n + i], obs[ag])
+    assert ended >= N
+    nat.close()
+
+
+def test_local_observations_batch_is_the_per_copy_one():
+    rng = np.random.default_rng(0)
+    n = 3
+    obs = rng.uniform(-1, 1, (4, catomenv.parallel_env("pump", Nz=3).env.observation_space.shape[0]))
+    out = local_observations_batch(obs, n)
+    assert out.shape == (4, n, N_LOCAL) and out.dtype == np.float32
+    for c in range(4):
+        np.testing.assert_array_equal(out[c], local_observations(obs[c], n))
+    with pytest.raises(ConfigError, match=r"shape \(N, "):
+        local_observations_batch(obs[:, :-1], n)
+
+
+def test_split_infos_keeps_per_module_rows_as_arrays():
+    info = {"f": np.array([1.5, 2.5]), "_f": np.array([True, True]),
+            "s": np.array([[1, 2], [3, 4]], np.int8), "_s": np.array([False, True]),
+            "e": np.array([None, "time_limit"], object), "_e": np.array([False, True])}  # fmt: skip
+    a, b = split_infos(info, 2)
+    assert a == {"f": 1.5} and type(a["f"]) is float
+    assert b["e"] == "time_limit" and b["s"].dtype == np.int8
+    np.testing.assert_array_equal(b["s"], [3, 4])
+
+
+def test_ppo_learns_the_same_model_on_both_paths_with_vecnormalize():
+    """PPO on the native rows and on SuperSuit's (VecMonitor + VecNormalize on both):
+    identical rows give identical updates, parameters bit for bit."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    kw = {"Nz": 3, "max_steps": 12, "w_energy": 0.3}
+    params, episodes = [], []
+    for path in ("native", "supersuit"):
+        torch.manual_seed(0)
+        venv = VecNormalize(VecMonitor(make_multiagent_vec_env("pump", kw, 2, 0, path)))
+        model = PPO("MlpPolicy", venv, n_steps=16, batch_size=32, n_epochs=2, seed=0,
+                    verbose=0, device="cpu")  # fmt: skip
+        model.learn(total_timesteps=3 * 16 * venv.num_envs)
+        params.append(torch.nn.utils.parameters_to_vector(model.policy.parameters()).detach())
+        episodes.append([(e["r"], e["l"]) for e in model.ep_info_buffer])
+        venv.close()
+    assert len(episodes[0]) > 0
+    assert episodes[0] == episodes[1]
+    assert torch.equal(params[0], params[1])
+
+
+def test_train_config_vec_env_choices(tmp_path):
+    p = tmp_path / "ma.yaml"
+    p.write_text("multiagent: true\nscene: pump\nvec_env: supersuit\n")
+    assert load_config(str(p))["vec_env"] == "supersuit"
+    p.write_text("multiagent: true\nscene: pump\n")
+    assert load_config(str(p))["vec_env"] == "native"
+    p.write_text("multiagent: true\nscene: pump\nvec_env: dummy\n")
+    with pytest.raises(ConfigError, match="vec_env"):
+        load_config(str(p))
+    p.write_text("env_id: catomenv/PumpActuator-v1\nvec_env: supersuit\n")
+    with pytest.raises(ConfigError, match="vec_env"):
+        load_config(str(p))
+    with pytest.raises(ConfigError, match="scene"):
+        make_native_multiagent_vec_env("tower", 2)
