@@ -195,7 +195,8 @@ def train_spec(cfg: dict, task: dict, algo: str) -> dict:
     spec.setdefault("train_env_kwargs", {})
     # "dummy": SB3's DummyVecEnv of gym.make envs, what the shipped models were trained
     # with (same seed, same model); "native": the native vector env (faster, where
-    # agents/train.py has it)
+    # agents/train.py has it). Multi-agent tasks: "dummy" is SuperSuit's copies of the
+    # PettingZoo env (the shipped models'), "native" the NativeMultiAgentVecEnv (same rows)
     spec.setdefault("vec_env", "dummy")
     return spec
 
@@ -413,9 +414,10 @@ def train_model(task: dict, algo: str, seed: int, spec: dict, path: str,
     scale = 1
     if task.get("multiagent"):
         from stable_baselines3.common.vec_env import VecMonitor
-        from train import make_parallel_vec_env
+        from train import make_multiagent_vec_env
 
-        venv = VecMonitor(make_parallel_vec_env(scene_of(task), kw, spec["n_envs"], seed))
+        path = "native" if spec["vec_env"] == "native" else "supersuit"
+        venv = VecMonitor(make_multiagent_vec_env(scene_of(task), kw, spec["n_envs"], seed, path))
         scale = venv.num_envs // spec["n_envs"]
     else:
         vkw = {}

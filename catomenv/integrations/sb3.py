@@ -15,6 +15,12 @@ Gymnasium sync vector env reports for copy ``i`` (the keys whose ``_key`` mask i
 as Python scalars, the values a single env's ``info`` has. ``seed(s)`` seeds copy ``i``
 with ``s + i`` at the next reset, as SB3's ``DummyVecEnv`` of seeded envs. Wrap it in
 SB3's ``VecMonitor`` for episode statistics (``agents/train.py`` does).
+
+Multi-agent (parameter sharing): :class:`NativeMultiAgentVecEnv` makes every agent
+(active catom) of every copy one row of SB3's batch, the rows SuperSuit makes of the
+PettingZoo env (:class:`catomenv.envs.parallel.CatomParallelEnv`, one per copy) but from
+the native vector env's batched step (:func:`make_native_multiagent_vec_env`; the
+default of ``agents/train.py`` with ``multiagent: true``).
 """
 
 from __future__ import annotations
@@ -41,7 +47,7 @@ def split_infos(info: dict, n: int) -> list[dict[str, Any]]:
     """Per-copy info dicts of a batched vector-env info (the keys whose ``_key`` mask is
     set for the copy), with the types of a single env's info: a scalar key's numpy values
     as Python scalars, a per-module key ((N, n) array) as the copy's (n,) row, same dtype."""
-    out: list[dict[str, Any]] = [{} for _ in range(n)]
+    full_keys, full_cols, partial = [], [], []
     for k, v in info.items():
         if k.startswith("_"):
             continue
@@ -50,16 +56,55 @@ def split_infos(info: dict, n: int) -> list[dict[str, Any]]:
             vals = list(v) if v.ndim > 1 else v.tolist()
         else:
             vals = list(v)
-        if m is None:
-            for i in range(n):
-                out[i][k] = vals[i]
+        if m is None or m.all():
+            full_keys.append(k)
+            full_cols.append(vals)
         else:
-            for i in np.flatnonzero(m).tolist():
-                out[i][k] = vals[i]
+            partial.append((k, vals, np.flatnonzero(m).tolist()))
+    # the keys every copy has in one C-level pass, the others copy by copy
+    out = [dict(zip(full_keys, row)) for row in zip(*full_cols)] if full_keys else [
+        {} for _ in range(n)]  # fmt: skip
+    for k, vals, idx in partial:
+        for i in idx:
+            out[i][k] = vals[i]
     return out
 
 
-class NativeVecEnv(VecEnv):
+class _OneVectorEnv:
+    """What an SB3 VecEnv asks of its sub-envs, answered by the one native vector env
+    ``self.venv`` behind every index (the copies are not separate objects at the analytic
+    fidelity)."""
+
+    def close(self) -> None:
+        self.venv.close()
+
+    def _targets(self, indices) -> list[int]:
+        return list(range(self.num_envs)) if indices is None else (
+            [indices] if isinstance(indices, int) else list(indices))  # fmt: skip
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        """The attribute of the native vector env (the same for every index)."""
+        if attr_name == "render_mode":
+            return [None for _ in self._targets(indices)]
+        value = getattr(self.venv.unwrapped, attr_name)
+        return [value for _ in self._targets(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        setattr(self.venv.unwrapped, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
+        """Calls the method of the native vector env once; its result for every index."""
+        out = getattr(self.venv.unwrapped, method_name)(*method_args, **method_kwargs)
+        return [out for _ in self._targets(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False for _ in self._targets(indices)]
+
+    def get_images(self):
+        return [None for _ in range(self.num_envs)]
+
+
+class NativeVecEnv(_OneVectorEnv, VecEnv):
     """SB3 ``VecEnv`` of a Gymnasium native vector env ``venv`` (see module docstring)."""
 
     def __init__(self, venv):
@@ -98,37 +143,6 @@ class NativeVecEnv(VecEnv):
                 self.reset_infos[i] = rs[i]
         return obs, rew.astype(np.float32), done, infos
 
-    def close(self) -> None:
-        self.venv.close()
-
-    # -- attribute access (the copies are not separate objects at the analytic fidelity)
-    def _targets(self, indices) -> list[int]:
-        return list(range(self.num_envs)) if indices is None else (
-            [indices] if isinstance(indices, int) else list(indices))  # fmt: skip
-
-    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        """The attribute of the native vector env (the same for every index)."""
-        if attr_name == "render_mode":
-            return [None for _ in self._targets(indices)]
-        value = getattr(self.venv.unwrapped, attr_name)
-        return [value for _ in self._targets(indices)]
-
-    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
-        setattr(self.venv.unwrapped, attr_name, value)
-
-    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
-        """Calls the method of the native vector env once; its result for every index."""
-        out = getattr(self.venv.unwrapped, method_name)(*method_args, **method_kwargs)
-        return [out for _ in self._targets(indices)]
-
-    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
-        return [False for _ in self._targets(indices)]
-
-    def get_images(self):
-        return [None for _ in range(self.num_envs)]
-
-
-
 
 # --- multi-agent: every (copy, agent) one row -------------------------------------------
 def make_native_multiagent_vec_env(scene: str, n_envs: int, **env_kwargs
@@ -145,7 +159,7 @@ def make_native_multiagent_vec_env(scene: str, n_envs: int, **env_kwargs
     return NativeMultiAgentVecEnv(make_vector(scene, n_envs, **env_kwargs))
 
 
-class NativeMultiAgentVecEnv(VecEnv):
+class NativeMultiAgentVecEnv(_OneVectorEnv, VecEnv):
     """Parameter-shared multi-agent SB3 ``VecEnv`` over a native vector env ``venv`` of N
     copies with n active modules: row ``c * n + i`` is agent ``catom_i`` of copy ``c``.
 
@@ -245,35 +259,6 @@ class NativeMultiAgentVecEnv(VecEnv):
                     self.reset_infos[r] = dict(rs[c])
                 rows[c * n : (c + 1) * n] = rows2[c * n : (c + 1) * n]
         return (rows, np.repeat(rew.astype(np.float32), n), np.repeat(done, n), infos)
-
-    def close(self) -> None:
-        self.venv.close()
-
-    # -- attribute access: the copies' vector env (one object for every row)
-    def _targets(self, indices) -> list[int]:
-        return list(range(self.num_envs)) if indices is None else (
-            [indices] if isinstance(indices, int) else list(indices))  # fmt: skip
-
-    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        """The attribute of the native vector env (the same for every row)."""
-        if attr_name == "render_mode":
-            return [None for _ in self._targets(indices)]
-        value = getattr(self.venv.unwrapped, attr_name)
-        return [value for _ in self._targets(indices)]
-
-    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
-        setattr(self.venv.unwrapped, attr_name, value)
-
-    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
-        """Calls the method of the native vector env once; its result for every row."""
-        out = getattr(self.venv.unwrapped, method_name)(*method_args, **method_kwargs)
-        return [out for _ in self._targets(indices)]
-
-    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
-        return [False for _ in self._targets(indices)]
-
-    def get_images(self):
-        return [None for _ in range(self.num_envs)]
 
 
 __all__ = ["NativeVecEnv", "NativeMultiAgentVecEnv", "make_native_vec_env",

@@ -68,6 +68,7 @@ def test_rows_equal_supersuit_rows(scene, kw, N, steps):
         np.testing.assert_array_equal(rn, rs)
         assert rn.dtype == rs.dtype == np.float32
         np.testing.assert_array_equal(dn, ds)
+        assert dn.dtype == ds.dtype == np.bool_
         for r, (x, y) in enumerate(zip(inn, ins)):
             assert set(x) == set(y), set(x) ^ set(y)
             for k in y:
@@ -134,7 +135,8 @@ def test_each_copy_is_a_parallel_env_rollout(scene, kw, N, steps):
 def test_local_observations_batch_is_the_per_copy_one():
     rng = np.random.default_rng(0)
     n = 3
-    obs = rng.uniform(-1, 1, (4, catomenv.parallel_env("pump", Nz=3).env.observation_space.shape[0]))
+    n_obs = catomenv.parallel_env("pump", Nz=3).env.observation_space.shape[0]
+    obs = rng.uniform(-1, 1, (4, n_obs))
     out = local_observations_batch(obs, n)
     assert out.shape == (4, n, N_LOCAL) and out.dtype == np.float32
     for c in range(4):
@@ -190,3 +192,31 @@ def test_train_config_vec_env_choices(tmp_path):
         load_config(str(p))
     with pytest.raises(ConfigError, match="scene"):
         make_native_multiagent_vec_env("tower", 2)
+
+
+def test_train_py_multiagent_native_default_equals_supersuit(tmp_path):
+    """agents/train.py with ``multiagent: true``: the native rows by default, the same model
+    as with ``vec_env: supersuit``."""
+    import torch
+    import yaml
+    from stable_baselines3 import PPO
+    from train import train
+
+    vecs = {}
+    for vec in (None, "supersuit"):
+        cfg = {"algo": "ppo", "multiagent": True, "scene": "pump",
+               "env_kwargs": {"Nz": 3, "n_cycles": 1}, "n_envs": 2, "total_timesteps": 384,
+               "seed": 1, "checkpoint_every": 0, "out": str(tmp_path / str(vec)),
+               "algo_kwargs": {"n_steps": 32, "batch_size": 64, "n_epochs": 2}}  # fmt: skip
+        if vec:
+            cfg["vec_env"] = vec
+        p = tmp_path / f"{vec}.yaml"
+        p.write_text(yaml.safe_dump(cfg))
+        c = load_config(str(p))
+        model, path = train(c, progress=False)
+        native = isinstance(model.get_env().venv, NativeMultiAgentVecEnv)  # inside VecMonitor
+        assert native == (c["vec_env"] == "native")
+        vecs[c["vec_env"]] = PPO.load(path, device="cpu")
+    assert set(vecs) == {"native", "supersuit"}
+    a, b = (torch.nn.utils.parameters_to_vector(m.policy.parameters()) for m in vecs.values())
+    assert torch.equal(a, b)
