@@ -14,8 +14,8 @@ in every round (this machine is shared and noisy):
 * env throughput: ``step_async`` + ``step_wait`` with uniform random actions (SB3's
   call), agent rows/s and env (copy) steps/s, wall and CPU time, at the analytic fidelity
   (pump Nz = 6, 16 and 64 copies) and at rigid-frames (pump Nz = 4, 8 and 16 copies
-  quasi-static, 8 copies dynamic; the native DEM vector env with its default threads and
-  with one);
+  quasi-static, 8 copies dynamic; the native DEM vector env with its default threads, with
+  one, and in two worker processes where ``DEMVectorEnv`` has ``workers``);
 * PPO (unless ``--no-ppo``): the same config and seed on both paths (VecMonitor), its
   learning curve (mean return of the episodes ended per rollout) and wall time; the two
   curves and final parameters must be identical (the script says so).
@@ -60,6 +60,9 @@ def _make(path: str, scene: str, kw: dict, n: int, seed: int = 0):
     if path == "native-1thread":
         kw["threads"] = 1
         path = "native"
+    elif path == "native-workers2":  # DEMVectorEnv worker processes, where it has them
+        kw["workers"] = 2
+        path = "native"
     return make_multiagent_vec_env(scene, kw, n, seed, path)
 
 
@@ -82,6 +85,14 @@ def time_env(path, scene, kw, n, steps, seed=0) -> dict:
             "cpu_s": cpu, "rows_per_s": rows * k / wall, "env_steps_per_s": n * k / wall}
 
 
+def _has_workers() -> bool:
+    import inspect
+
+    from catomenv.envs.dem_vector import DEMVectorEnv
+
+    return "workers" in inspect.signature(DEMVectorEnv.__init__).parameters
+
+
 def bench_env(rounds: int, quick: bool) -> list[dict]:
     out = []
     for label, scene, kw, n, steps in ENV_CASES:
@@ -90,6 +101,8 @@ def bench_env(rounds: int, quick: bool) -> list[dict]:
         paths = ["native", "supersuit"]
         if kw.get("fidelity", "analytic") != "analytic":
             paths.insert(1, "native-1thread")
+            if _has_workers():
+                paths.insert(2, "native-workers2")
         runs = {p: [] for p in paths}
         for r in range(rounds):
             order = paths if r % 2 == 0 else paths[::-1]
@@ -114,9 +127,9 @@ def _env_line(row) -> str:
          f"native {row['native']:10.4g} rows/s ({row['native_env_steps_per_s']:9.4g} env/s) | "
          f"supersuit {row['supersuit']:10.4g} ({row['supersuit_env_steps_per_s']:9.4g}) | "
          f"ratio {row['native/supersuit']:6.2f}")
-    if "native-1thread" in row:
-        s += (f" | 1 thread {row['native-1thread']:8.4g} "
-              f"ratio {row['native-1thread/supersuit']:5.2f}")
+    for p, name in (("native-1thread", "1 thread"), ("native-workers2", "2 workers")):
+        if p in row:
+            s += f" | {name} {row[p]:8.4g} ratio {row[p + '/supersuit']:5.2f}"
     return s + f" | load {row['load']:.1f}"
 
 

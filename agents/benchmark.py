@@ -416,8 +416,8 @@ def train_model(task: dict, algo: str, seed: int, spec: dict, path: str,
         from stable_baselines3.common.vec_env import VecMonitor
         from train import make_multiagent_vec_env
 
-        path = "native" if spec["vec_env"] == "native" else "supersuit"
-        venv = VecMonitor(make_multiagent_vec_env(scene_of(task), kw, spec["n_envs"], seed, path))
+        rows = "native" if spec["vec_env"] == "native" else "supersuit"
+        venv = VecMonitor(make_multiagent_vec_env(scene_of(task), kw, spec["n_envs"], seed, rows))
         scale = venv.num_envs // spec["n_envs"]
     else:
         vkw = {}
