@@ -182,26 +182,34 @@ def run_ppo(path, scene, kw, n, total, algo_kwargs, seed=0) -> dict:
             "params_sha": __import__("hashlib").sha1(params.tobytes()).hexdigest()[:16]}
 
 
-def bench_ppo(quick: bool) -> list[dict]:
+def bench_ppo(quick: bool, rounds: int = 2) -> list[dict]:
     out = []
     for label, scene, kw, n, total, ak in PPO_CASES:
         if quick:
             total = max(total // 8, ak["n_steps"] * n)
-        # warm-up (torch, compiled kernels), then supersuit and native: their wall times
-        # side by side, the curves and parameters compared
+        # warm-up (torch, compiled kernels), then the paths alternating: their wall times
+        # side by side, the curves and parameters of every run compared
         run_ppo("native", scene, kw, n, ak["n_steps"] * n, ak)
-        res = {p: run_ppo(p, scene, kw, n, total, ak) for p in ("supersuit", "native")}
-        a, b = res["native"], res["supersuit"]
+        runs = {"native": [], "supersuit": []}
+        for r in range(rounds):
+            for p in (("supersuit", "native") if r % 2 == 0 else ("native", "supersuit")):
+                runs[p].append(run_ppo(p, scene, kw, n, total, ak))
+        allruns = runs["native"] + runs["supersuit"]
+        a, b = runs["native"][0], runs["supersuit"][0]
+        wall = {p: float(np.median([x["wall_s"] for x in v])) for p, v in runs.items()}
+        env = {p: float(np.median([x["env_step_wait_s"] for x in v])) for p, v in runs.items()}
         row = {"case": label, "scene": scene, "env_kwargs": kw, "copies": n,
                "total_timesteps": total, "algo_kwargs": ak, "load": os.getloadavg()[0],
-               "identical_curve": a["curve"] == b["curve"],
-               "identical_params": a["params_sha"] == b["params_sha"], **res}
+               "identical_curve": all(x["curve"] == a["curve"] for x in allruns),
+               "identical_params": all(x["params_sha"] == a["params_sha"] for x in allruns),
+               "wall_s": wall, "env_step_wait_s": env, "runs": runs}  # fmt: skip
         out.append(row)
-        print(f"PPO {label}: {n} copies, {a['timesteps']} agent-row steps | native "
-              f"{a['wall_s']:.1f} s (env {a['env_step_wait_s']:.1f} s) | supersuit "
-              f"{b['wall_s']:.1f} s (env {b['env_step_wait_s']:.1f} s) | wall ratio "
-              f"{b['wall_s'] / a['wall_s']:.2f} | identical curve {row['identical_curve']} "
-              f"params {row['identical_params']}", flush=True)
+        print(f"PPO {label}: {n} copies, {a['timesteps']} agent-row steps, {rounds} runs each "
+              f"(medians) | native {wall['native']:.1f} s (env {env['native']:.1f} s) | "
+              f"supersuit {wall['supersuit']:.1f} s (env {env['supersuit']:.1f} s) | wall "
+              f"ratio {wall['supersuit'] / wall['native']:.2f} | identical curve "
+              f"{row['identical_curve']} params {row['identical_params']} | load "
+              f"{row['load']:.1f}", flush=True)  # fmt: skip
         for (t, r, k), (_, r2, _) in zip(a["curve"], b["curve"]):
             print(f"    {t:7d} rows: mean return native {r} supersuit {r2} ({k} episodes)")
     return out
@@ -212,6 +220,7 @@ def main(argv=None) -> int:
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--quick", action="store_true", help="fewer steps (a smoke run)")
     p.add_argument("--no-ppo", action="store_true")
+    p.add_argument("--ppo-rounds", type=int, default=2, help="PPO runs per path")
     p.add_argument("--no-env", action="store_true")
     p.add_argument("--json", default=os.path.join("out", "bench", "multiagent.json"))
     a = p.parse_args(argv)
@@ -222,7 +231,7 @@ def main(argv=None) -> int:
     if not a.no_env:
         res["env"] = bench_env(a.rounds, a.quick)
     if not a.no_ppo:
-        res["ppo"] = bench_ppo(a.quick)
+        res["ppo"] = bench_ppo(a.quick, a.ppo_rounds)
     res["machine"]["load_end"] = os.getloadavg()
     os.makedirs(os.path.dirname(a.json) or ".", exist_ok=True)
     with open(a.json, "w") as fh:

@@ -19,6 +19,12 @@ What plain RLlib gets wrong on these envs, and what this module does about it:
   reward, so **RLlib's multi-agent episode return is the shared return summed over the
   agents**: n_active times the single-agent return of the same episode (``train`` also
   reports it per agent).
+  Not batched (unlike SB3's :class:`catomenv.integrations.sb3.NativeMultiAgentVecEnv`):
+  RLlib's multi-agent env runner vectorises only by ``gym_env_vectorize_mode="sync"``
+  (a Python loop over copies of this env, agent dicts per copy), and the env is not where
+  the time goes: multi-agent PPO on RLlib ran 37-53 env steps/s here (README), the
+  parallel env alone ~3e3 (``agents/bench_multiagent.py``, SuperSuit rows), so the env is
+  ~1-2 % of RLlib's loop at the analytic fidelity and a batched one would not speed it up.
 * **Slow scenes.** RLlib drops a runner's samples after ``sample_timeout_s = 60`` s,
   which a DEM scene with many agents exceeds in one fragment (a 48-agent square stopped
   after one iteration); here the default waits for the fragment (``None``) and the
