@@ -225,12 +225,15 @@ class NativeMultiAgentVecEnv(_OneVectorEnv, VecEnv):
                 for c in range(self.n_copies) for _ in range(n)]  # fmt: skip
 
     def reset(self):
-        opts = [o for o in self._options if o]
-        if opts and any(o != opts[0] for o in opts):
+        """Reset every copy (seeded per :meth:`seed`; ``set_options({"elongation": x})``
+        starts them at x m, one dict for every row)."""
+        opts = self._options[0]
+        if any(o != opts for o in self._options):
             from ..errors import ConfigError
 
-            raise ConfigError("set_options: every row must get the same reset options")
-        obs, info = self.venv.reset(seed=self._seed, options=opts[0] if opts else None)
+            raise ConfigError("set_options: every row must get the same reset options (the "
+                              "rows of a copy reset together)")  # fmt: skip
+        obs, info = self.venv.reset(seed=self._seed, options=opts or None)
         self._seed = None
         self._reset_options()
         self.reset_infos = self._row_infos(split_infos(info, self.n_copies))
@@ -241,7 +244,13 @@ class NativeMultiAgentVecEnv(_OneVectorEnv, VecEnv):
 
     def step_wait(self):
         N, n = self.n_copies, self.n_agents
-        a = np.asarray(self._actions, dtype=np.float32).reshape(N, 2 * n)
+        a = np.asarray(self._actions, dtype=np.float32)
+        if a.shape != (self.num_envs, 2):
+            from ..errors import ConfigError
+
+            raise ConfigError(f"actions must have shape ({self.num_envs}, 2) (one (u_tau, "
+                              f"u_rec) row per copy and agent), got {a.shape}")  # fmt: skip
+        a = a.reshape(N, 2 * n)
         obs, rew, term, trunc, info = self.venv.step(a)
         done = term | trunc
         cinfos = split_infos(info, N)

@@ -194,6 +194,27 @@ def test_train_config_vec_env_choices(tmp_path):
         make_native_multiagent_vec_env("tower", 2)
 
 
+def test_reset_options_and_bad_actions():
+    v = make_native_multiagent_vec_env("pump", 2, Nz=3)
+    x = 2 * 65e-6 * 5 / 32
+    v.set_options({"elongation": x})
+    v.reset()
+    assert [i["elongation"] for i in v.reset_infos] == [x] * 6
+    v.reset()  # options are used once
+    assert [i["elongation"] for i in v.reset_infos] == [0.0] * 6
+    v.set_options([{"elongation": x}] + [{}] * 5)
+    with pytest.raises(ConfigError, match="same reset options"):
+        v.reset()
+    v._reset_options()
+    v.reset()
+    with pytest.raises(ConfigError, match=r"shape \(6, 2\)"):
+        v.step(np.zeros(12, np.float32))
+    a = np.zeros((6, 2), np.float32)
+    a[4, 0] = np.nan
+    with pytest.raises(ConfigError, match="NaN"):
+        v.step(a)
+
+
 def test_train_py_multiagent_native_default_equals_supersuit(tmp_path):
     """agents/train.py with ``multiagent: true``: the native rows by default, the same model
     as with ``vec_env: supersuit``."""
