@@ -39,17 +39,18 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 ENV_CASES = [
     ("pump6 analytic", "pump", {"Nz": 6}, 16, 400),
     ("pump6 analytic", "pump", {"Nz": 6}, 64, 200),
-    ("pump4 rigid-frames", "pump", {"Nz": 4, "fidelity": "rigid-frames"}, 8, 6),
-    ("pump4 rigid-frames", "pump", {"Nz": 4, "fidelity": "rigid-frames"}, 16, 4),
+    ("pump4 rigid-frames", "pump", {"Nz": 4, "fidelity": "rigid-frames"}, 8, 12),
+    ("pump4 rigid-frames", "pump", {"Nz": 4, "fidelity": "rigid-frames"}, 16, 8),
     ("pump4 rigid-frames dyn", "pump", {"Nz": 4, "fidelity": "rigid-frames",
-                                        "time_mode": "dynamic"}, 8, 40),
+                                        "time_mode": "dynamic"}, 8, 80),
 ]
 PPO_CASES = [
-    # label, scene, kwargs, copies, total SB3 steps (agent rows), algo kwargs
-    ("pump6 analytic energy", "pump", {"Nz": 6, "mu": 0.04, "w_energy": 0.8}, 16, 20_480,
+    # label, scene, kwargs, copies, total SB3 steps (agent rows: 6 resp. 4 per env step,
+    # i.e. 20 480 and 1 024 env steps), algo kwargs
+    ("pump6 analytic energy", "pump", {"Nz": 6, "mu": 0.04, "w_energy": 0.8}, 16, 122_880,
      {"n_steps": 64, "batch_size": 256, "n_epochs": 5}),
     ("pump4 rigid-frames", "pump", {"Nz": 4, "fidelity": "rigid-frames", "mu": 0.3}, 8,
-     2_048, {"n_steps": 16, "batch_size": 128, "n_epochs": 5}),
+     4_096, {"n_steps": 16, "batch_size": 128, "n_epochs": 5}),
 ]
 
 
@@ -178,7 +179,7 @@ def run_ppo(path, scene, kw, n, total, algo_kwargs, seed=0) -> dict:
     params = torch.nn.utils.parameters_to_vector(model.policy.parameters()).detach().numpy()
     venv.close()
     return {"path": path, "wall_s": wall, "cpu_s": cpu, "env_step_wait_s": env_time[0],
-            "timesteps": int(model.num_timesteps), "curve": curve,
+            "timesteps": int(model.num_timesteps), "curve": curve, "rows": venv.num_envs,
             "params_sha": __import__("hashlib").sha1(params.tobytes()).hexdigest()[:16]}
 
 
@@ -204,7 +205,8 @@ def bench_ppo(quick: bool, rounds: int = 2) -> list[dict]:
                "identical_params": all(x["params_sha"] == a["params_sha"] for x in allruns),
                "wall_s": wall, "env_step_wait_s": env, "runs": runs}  # fmt: skip
         out.append(row)
-        print(f"PPO {label}: {n} copies, {a['timesteps']} agent-row steps, {rounds} runs each "
+        print(f"PPO {label}: {n} copies, {a['timesteps']} agent-row steps "
+              f"({a['timesteps'] // (allruns[0]['rows'] // n)} env steps), {rounds} runs each "
               f"(medians) | native {wall['native']:.1f} s (env {env['native']:.1f} s) | "
               f"supersuit {wall['supersuit']:.1f} s (env {env['supersuit']:.1f} s) | wall "
               f"ratio {wall['supersuit'] / wall['native']:.2f} | identical curve "
