@@ -241,3 +241,21 @@ def test_train_py_multiagent_native_default_equals_supersuit(tmp_path):
     assert set(vecs) == {"native", "supersuit"}
     a, b = (torch.nn.utils.parameters_to_vector(m.policy.parameters()) for m in vecs.values())
     assert torch.equal(a, b)
+
+
+def test_supersuit_path_in_a_fresh_interpreter():
+    """SuperSuit imported before the analytic backend (as agents/train.py does): its copies
+    are made by pickling the env, which must find the backend's dispatch stubs by
+    reference (before the fix: ImportError "cannot import name 'scratch_row' from
+    'supersuit'", so `python agents/train.py configs/train_ppo_square_multiagent.yaml`
+    failed)."""
+    import subprocess
+
+    agents = str(Path(__file__).resolve().parents[2] / "agents")
+    code = (f"import sys; sys.path.insert(0, {agents!r}); import supersuit; "
+            "from train import make_parallel_vec_env; "
+            "v = make_parallel_vec_env('pump', {'Nz': 3}, 2, 0); print(v.num_envs)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=600)  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split()[-1] == "6"
