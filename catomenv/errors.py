@@ -40,6 +40,12 @@ class WedgedError(CatomenvError):
     """A quasi-static program could not proceed because the structure is wedged by friction."""
 
 
+class WorkerError(CatomenvError, RuntimeError):
+    """A worker process of a vector env (:class:`catomenv.envs.dem_vector.DEMVectorEnv`
+    with ``workers >= 1``) died or could not start; the message names the worker, its
+    copies and the copy it was stepping. The vector env is closed."""
+
+
 class EngineError(CatomenvError, RuntimeError):
     """A sweep or training engine cannot run: a missing optional extra (``ray``, ``rllib``),
     a worker whose catomenv differs from the driver's, an unreachable cluster."""

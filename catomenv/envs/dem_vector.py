@@ -35,6 +35,7 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+from gymnasium.error import ClosedEnvironmentError
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -43,18 +44,54 @@ from ..validation import check_int
 
 #: the DEM fidelities this vector env serves
 DEM_FIDELITIES = ("elastic", "rigid-frames")
+#: environment variables of the defaults (:func:`default_workers`, :func:`default_threads`)
+WORKERS_ENV, THREADS_ENV = "CATOMENV_DEM_WORKERS", "CATOMENV_DEM_THREADS"
+MAX_WORKERS = MAX_THREADS = 1024
+
+
+def _env_int(name: str, lo: int, hi: int) -> int | None:
+    v = os.environ.get(name, "").strip()
+    if not v:
+        return None
+    try:
+        x = int(v)
+    except ValueError:
+        raise ConfigError(f"environment variable {name} must be an integer in [{lo}, {hi}], "
+                          f"got {v!r}") from None  # fmt: skip
+    return check_int(f"environment variable {name}", x, lo, hi)
+
+
+def available_cpus() -> int:
+    """CPUs this process may use: its CPU affinity (``os.sched_getaffinity``; the CPU count
+    where that is missing), at most Numba's thread count (``NUMBA_NUM_THREADS`` or what
+    ``numba.set_num_threads`` set, e.g. the RLlib creators' per-runner limit)."""
+    try:
+        n = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - macOS, Windows
+        n = os.cpu_count() or 1
+    import numba
+
+    return max(1, min(n, int(numba.get_num_threads())))
+
+
+def default_workers(num_envs: int) -> int:
+    """Worker processes of a DEM vector env of ``num_envs`` copies made now:
+    ``CATOMENV_DEM_WORKERS`` if set (0 .. 1024; 0: no processes), else
+    ``min(available_cpus(), num_envs)`` when that is at least 2, else 0 (see the measurement
+    in the module docstring)."""
+    v = _env_int(WORKERS_ENV, 0, MAX_WORKERS)
+    if v is not None:
+        return v
+    k = min(available_cpus(), int(num_envs))
+    return k if k >= 2 else 0
 
 
 def default_threads() -> int:
-    """Threads of a DEM vector env made now: ``CATOMENV_DEM_THREADS`` if set (>= 1), else
-    Numba's thread count (``numba.get_num_threads()``: the CPU count, ``NUMBA_NUM_THREADS``
-    or what ``numba.set_num_threads`` set, e.g. the RLlib recipe's per-runner limit)."""
-    v = os.environ.get("CATOMENV_DEM_THREADS")
-    if v is not None:
-        return check_int("CATOMENV_DEM_THREADS", int(v), 1, 1024)
-    import numba
-
-    return max(1, int(numba.get_num_threads()))
+    """Threads of a DEM vector env without worker processes made now:
+    ``CATOMENV_DEM_THREADS`` if set (1 .. 1024), else 1 (two threads were slower than one
+    on the dynamic pump, see the module docstring)."""
+    v = _env_int(THREADS_ENV, 1, MAX_THREADS)
+    return 1 if v is None else v
 
 
 def _env_class(scene: str):
@@ -66,23 +103,170 @@ def _env_class(scene: str):
             "primitive": PrimitiveMIEnv}[scene]  # fmt: skip
 
 
+def _chunks(n: int, k: int) -> list[range]:
+    """``k`` contiguous chunks of ``range(n)``, sizes differing by at most one."""
+    return [range(j * n // k, (j + 1) * n // k) for j in range(k)]
+
+
+class _InfoBatch:
+    """Gymnasium's info batching (:meth:`VectorEnv._add_info`) for ``n`` copies."""
+
+    _add_info = VectorEnv._add_info
+
+    def __init__(self, n: int):
+        self.num_envs = n
+
+
+def batch_infos(infos: list[dict], mask=None) -> dict:
+    """The vector info of per-copy ``infos`` (those with ``mask`` set, all when None):
+    every key as an array with its ``_key`` mask, as Gymnasium's sync vector env."""
+    b, out = _InfoBatch(len(infos)), {}
+    for i, info in enumerate(infos):
+        if mask is None or mask[i]:
+            out = b._add_info(out, info, i)
+    return out
+
+
+def merge_infos(dst: dict, src: dict, lo: int, n: int) -> dict:
+    """Merge the vector info ``src`` of copies ``lo ..`` (:func:`batch_infos` of one chunk)
+    into ``dst``, the vector info of ``n`` copies: the same arrays, dtypes and masks as
+    :func:`batch_infos` of all copies (a key's dtype is that of the first copy having it,
+    and chunks are merged in copy order)."""
+    for key, val in src.items():
+        mkey = "_" + key
+        if key.startswith("_") and key[1:] in src:
+            continue  # a mask, merged with its key
+        m = src[mkey]
+        if isinstance(val, dict):
+            arr = merge_infos(dst.get(key, {}), val, lo, n)
+        else:
+            arr = dst.get(key)
+            if arr is None:
+                arr = (np.full(n, None, dtype=object) if val.dtype == object else
+                       np.zeros((n, *val.shape[1:]), dtype=val.dtype))  # fmt: skip
+            idx = np.flatnonzero(m)
+            arr[lo + idx] = val[idx]
+        mask = dst.get(mkey)
+        if mask is None:
+            mask = np.zeros(n, dtype=np.bool_)
+        mask[lo : lo + len(m)] |= m
+        dst[key], dst[mkey] = arr, mask
+    return dst
+
+
+def _note_copy(exc: BaseException, i: int) -> None:
+    exc.add_note(f"raised by copy {i} of the DEM vector env")
+
+
+class Copies:
+    """Copies of the single env with their last observation, reward, terminated,
+    truncated, info and autoreset flag: the per-copy code of a DEM vector env step, the
+    same in the caller's process (all copies, chunks on threads) and in a worker process
+    (its chunk). ``first``: the vector env index of copy 0; ``progress`` (a one-element
+    int64 array, shared with the caller for a worker) gets the index of the copy at work."""
+
+    def __init__(self, envs: list, first: int = 0, progress: np.ndarray | None = None):
+        self.envs, self.first = envs, first
+        self.progress = np.full(1, -1, dtype=np.int64) if progress is None else progress
+        n, n_obs = len(envs), envs[0].observation_space.shape[0]
+        self.obs = np.zeros((n, n_obs), dtype=np.float32)
+        self.rew = np.zeros(n)
+        self.term = np.zeros(n, dtype=np.bool_)
+        self.trunc = np.zeros(n, dtype=np.bool_)
+        self.autoreset = np.zeros(n, dtype=np.bool_)
+        self.infos: list[dict] = [{} for _ in range(n)]
+
+    def _reset_range(self, r: range, seeds, opts, mask) -> None:
+        for i in r:
+            if mask[i]:
+                self.progress[0] = self.first + i
+                try:
+                    self.obs[i], self.infos[i] = self.envs[i].reset(seed=seeds[i], options=opts)
+                except BaseException as exc:
+                    _note_copy(exc, self.first + i)
+                    raise
+
+    def _step_range(self, r: range, a, auto) -> None:
+        for i in r:
+            env = self.envs[i]
+            self.progress[0] = self.first + i
+            try:
+                if auto[i]:  # NEXT_STEP autoreset: the action is ignored
+                    self.obs[i], self.infos[i] = env.reset()
+                    self.rew[i], self.term[i], self.trunc[i] = 0.0, False, False
+                else:
+                    (self.obs[i], self.rew[i], self.term[i], self.trunc[i],
+                     self.infos[i]) = env.step(a[i])  # fmt: skip
+            except BaseException as exc:
+                _note_copy(exc, self.first + i)
+                raise
+
+    def reset(self, seeds, opts, mask, ranges: list[range], run=None) -> None:
+        """Reset the copies with ``mask`` set (seed ``seeds[i]``, options ``opts``);
+        ``run(fn, ranges)`` runs ``fn(r)`` for every range (None: in turn)."""
+        (run or _serial)(lambda r: self._reset_range(r, seeds, opts, mask), ranges)
+        self.term[mask] = False
+        self.trunc[mask] = False
+        self.autoreset[mask] = False
+
+    def step(self, actions, ranges: list[range], run=None) -> None:
+        auto = self.autoreset.copy()
+        (run or _serial)(lambda r: self._step_range(r, actions, auto), ranges)
+        self.autoreset = self.term | self.trunc
+
+    def get_attr(self, name: str) -> tuple:
+        return tuple(getattr(env, name) for env in self.envs)
+
+    def call(self, name: str, *args, **kwargs) -> tuple:
+        out = []
+        for env in self.envs:
+            f = getattr(env, name)
+            out.append(f(*args, **kwargs) if callable(f) else f)
+        return tuple(out)
+
+    def set_attr(self, name: str, values) -> None:
+        for env, v in zip(self.envs, values):
+            setattr(env, name, v)
+
+
+def _serial(fn, ranges) -> None:
+    for r in ranges:
+        fn(r)
+
+
 class DEMVectorEnv(VectorEnv):
     """``num_envs`` copies of one DEM scene env stepped together (see module docstring).
 
-    ``threads``: Python threads the copies are split over (None: :func:`default_threads`,
-    at most ``num_envs``; 1: serial); the results do not depend on it. Every other kwarg is
-    the single env's (``fidelity`` must be "elastic" or "rigid-frames"). The copies are
-    :attr:`envs` (unwrapped :class:`~catomenv.envs.core.CatomEnv`).
+    Parameters
+    ----------
+    scene : "square" | "pump" | "primitive"
+    num_envs : int in [1, 65536]
+    workers : int in [0, 1024] or None
+        Worker processes the copies are split over (contiguous chunks, at most
+        ``num_envs`` workers); 0: the copies live in this process (see ``threads``).
+        None: :func:`default_workers` (``CATOMENV_DEM_WORKERS``, else one per available
+        CPU when there are 2 or more; 0 when ``threads`` is given).
+    threads : int in [1, 1024] or None
+        Without workers: Python threads the copies are split over (None:
+        :func:`default_threads`, 1); with workers it must be None or 1.
+    **kwargs
+        The single env's (``fidelity`` must be "elastic" or "rigid-frames";
+        ``max_episode_steps`` sets ``max_steps``).
+
+    No setting changes a number. Without workers the copies are :attr:`envs` (unwrapped
+    :class:`~catomenv.envs.core.CatomEnv`); with workers they live in the worker processes
+    and :attr:`envs` raises AttributeError: use :meth:`get_attr`, :meth:`set_attr` and
+    :meth:`call` (Gymnasium's vector env methods, in both modes) or ``workers=0``.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
     def __init__(self, scene: str, num_envs: int = 1, max_episode_steps: int | None = None,
                  render_mode: str | None = None, threads: int | None = None,
-                 **kwargs):  # fmt: skip
+                 workers: int | None = None, **kwargs):  # fmt: skip
         if render_mode is not None:
             raise ConfigError("render_mode is not supported by the native vector env; use None")
-        self.num_envs = check_int("num_envs", num_envs, 1, 1 << 16)
+        num_envs = check_int("num_envs", num_envs, 1, 1 << 16)
         fid = kwargs.get("fidelity", "analytic")
         if fid not in DEM_FIDELITIES:
             raise ConfigError(f"DEMVectorEnv serves fidelity in {DEM_FIDELITIES}, got {fid!r}")
@@ -90,63 +274,124 @@ class DEMVectorEnv(VectorEnv):
             raise ConfigError("the native vector env supports action_format='box' only")
         if max_episode_steps is not None:
             kwargs = {**kwargs, "max_steps": max_episode_steps}
-        t = default_threads() if threads is None else check_int("threads", threads, 1, 1024)
-        self.threads = min(t, self.num_envs)
-        first = _env_class(scene)(**kwargs)
+        workers, threads = self._resolve(num_envs, workers, threads)
         # the template is built and relaxed once; the copies share none of its arrays
-        self.envs = [first] + [copy.deepcopy(first) for _ in range(self.num_envs - 1)]
-        self.scene = scene
-        self.n_active = first.n_active
-        self.opts = first.opts
-        self.single_observation_space = first.observation_space
-        self.single_action_space = first.action_space
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._setup(_env_class(scene)(**kwargs), num_envs, workers, threads, own=True)
+
+    @classmethod
+    def from_env(cls, env, num_envs: int = 1, *, workers: int | None = None,
+                 threads: int | None = None) -> DEMVectorEnv:  # fmt: skip
+        """``num_envs`` copies of the built single DEM env ``env`` (a ``gym.make`` env or
+        its unwrapped :class:`~catomenv.envs.core.CatomEnv`, in its current state; it is
+        copied, not stepped); ``workers`` and ``threads`` as in the constructor."""
+        env = getattr(env, "unwrapped", env)
+        fid = getattr(getattr(env, "opts", None), "fidelity", None)
+        if fid not in DEM_FIDELITIES:
+            raise ConfigError(f"DEMVectorEnv.from_env needs a single env of fidelity in "
+                              f"{DEM_FIDELITIES}, got {fid!r}")  # fmt: skip
+        self = cls.__new__(cls)
+        num_envs = check_int("num_envs", num_envs, 1, 1 << 16)
+        workers, threads = self._resolve(num_envs, workers, threads)
+        self._setup(env, num_envs, workers, threads, own=False)
+        return self
+
+    @staticmethod
+    def _resolve(num_envs: int, workers, threads) -> tuple[int, int]:
+        if workers is None:
+            workers = 0 if threads is not None else default_workers(num_envs)
+        workers = min(check_int("workers", workers, 0, MAX_WORKERS), num_envs)
+        if workers:
+            if threads is not None and check_int("threads", threads, 1, MAX_THREADS) != 1:
+                raise ConfigError(f"threads = {threads} with workers = {workers}: each worker "
+                                  "steps its copies in turn; pass threads=None or 1, or "
+                                  "workers=0 for threads in this process")  # fmt: skip
+            return workers, 1
+        t = default_threads() if threads is None else check_int("threads", threads, 1,
+                                                                MAX_THREADS)  # fmt: skip
+        return 0, min(t, num_envs)
+
+    def _setup(self, template, num_envs: int, workers: int, threads: int, own: bool) -> None:
+        self.num_envs, self.workers, self.threads = num_envs, workers, threads
+        self._pool = self._workers = None
+        self._template = template
+        self.scene = template.scene
+        self.n_active = template.n_active
+        self.opts = template.opts
+        self.single_observation_space = template.observation_space
+        self.single_action_space = template.action_space
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
         self.render_mode = None
-        N, n_obs = self.num_envs, first.observation_space.shape[0]
-        self._obs = np.zeros((N, n_obs), dtype=np.float32)
-        self._rew = np.zeros(N)
-        self._term = np.zeros(N, dtype=np.bool_)
-        self._trunc = np.zeros(N, dtype=np.bool_)
-        self._infos: list[dict] = [{} for _ in range(N)]
-        self._autoreset = np.zeros(N, dtype=np.bool_)
-        self._chunks = [range(k * N // self.threads, (k + 1) * N // self.threads)
-                        for k in range(self.threads)]  # fmt: skip
-        self._pool = None
+        N, n_obs = num_envs, template.observation_space.shape[0]
+        if workers:
+            from .dem_workers import WorkerPool
+
+            self._chunks = _chunks(N, workers)
+            self._obs = np.zeros((N, n_obs), dtype=np.float32)
+            self._rew = np.zeros(N)
+            self._term = np.zeros(N, dtype=np.bool_)
+            self._trunc = np.zeros(N, dtype=np.bool_)
+            self._workers = WorkerPool(template, self._chunks)
+        else:
+            self._chunks = _chunks(N, threads)
+            first = template if own else copy.deepcopy(template)
+            self._copies = Copies([first] + [copy.deepcopy(first) for _ in range(N - 1)])
+            c = self._copies
+            self._obs, self._rew, self._term, self._trunc = c.obs, c.rew, c.term, c.trunc
+
+    @property
+    def envs(self) -> list:
+        """The copies (unwrapped single envs), without worker processes only."""
+        if self.workers:
+            raise AttributeError(
+                f"DEMVectorEnv with workers = {self.workers}: the copies live in the worker "
+                "processes; use get_attr / set_attr / call, or make it with workers=0"
+            )
+        return self._copies.envs
 
     def __getstate__(self) -> dict:
+        if self.workers:
+            raise TypeError("a DEMVectorEnv with worker processes cannot be pickled or "
+                            "deep-copied; make it with workers=0")  # fmt: skip
         return {**self.__dict__, "_pool": None}
 
+    def __del__(self):
+        try:
+            if not self.closed:
+                self.close()
+        except Exception:
+            pass
+
     # -- running the copies --------------------------------------------------------------
-    def _run(self, fn) -> None:
-        """``fn(i)`` for every copy, chunks of copies on the threads (in copy order within a
-        chunk); an exception of any copy is raised here."""
-        if self.threads == 1:
-            for i in range(self.num_envs):
-                fn(i)
+    def _check_open(self) -> None:
+        if self.closed:
+            raise ClosedEnvironmentError("DEMVectorEnv.reset/step/call after close(); make a "
+                                         "new vector env")  # fmt: skip
+
+    def _run(self, fn, ranges) -> None:
+        """``fn(r)`` for every chunk ``r`` of copies, on the threads; an exception of any
+        copy is raised here."""
+        if len(ranges) == 1:
+            fn(ranges[0])
             return
         if self._pool is None:
             self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="catomenv-dem")
-
-        def chunk(r):
-            for i in r:
-                fn(i)
-
-        for f in [self._pool.submit(chunk, r) for r in self._chunks]:
+        for f in [self._pool.submit(fn, r) for r in ranges]:
             f.result()
 
-    def _batch_infos(self, mask=None) -> dict:
-        infos: dict = {}
-        for i, info in enumerate(self._infos):
-            if mask is None or mask[i]:
-                infos = self._add_info(infos, info, i)
-        return infos
+    def _request(self, jobs: dict, what: str) -> dict:
+        try:
+            return self._workers.request(jobs, what)
+        finally:
+            if self._workers.closed:  # a worker died (WorkerError) or the wait was interrupted
+                self.close()
 
     # -- gym vector API ------------------------------------------------------------------
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
         """Reset the copies (seeds as Gymnasium's sync vector env: int -> seed + i, or a
         list); ``options={"elongation": x}`` (m) starts them there, ``options["reset_mask"]``
         ((N,) bool) resets only those copies."""
+        self._check_open()
         N = self.num_envs
         if seed is None:
             seeds = [None] * N
@@ -166,47 +411,90 @@ class DEMVectorEnv(VectorEnv):
                 raise ConfigError(f"options['reset_mask'] must be a ({N},) bool array with a "
                                   "True entry")  # fmt: skip
         opts = options or None
-
-        def one(i):
-            if mask[i]:
-                self._obs[i], self._infos[i] = self.envs[i].reset(seed=seeds[i], options=opts)
-
-        self._run(one)
-        self._term[mask] = False
-        self._trunc[mask] = False
-        self._autoreset[mask] = False
+        if self.workers:
+            jobs = {j: ("reset", seeds[r.start : r.stop], opts, mask[r.start : r.stop])
+                    for j, r in enumerate(self._chunks)
+                    if mask[r.start : r.stop].any()}  # fmt: skip
+            infos: dict = {}
+            replies = self._request(jobs, "resetting")
+            for j in sorted(replies):
+                r = self._chunks[j]
+                obs, info = replies[j]
+                self._obs[r.start : r.stop] = obs
+                infos = merge_infos(infos, info, r.start, N)
+            self._term[mask] = False
+            self._trunc[mask] = False
+        else:
+            self._copies.reset(seeds, opts, mask, self._chunks, self._run)
+            infos = batch_infos(self._copies.infos, mask)
         if seeds[0] is not None:
             self._np_random_seed = seeds[0]
-        return self._obs.copy(), self._batch_infos(mask)
+        return self._obs.copy(), infos
 
     def step(self, actions):
+        self._check_open()
         a = np.asarray(actions)
         if a.shape != self.action_space.shape:
             raise ConfigError(f"actions must have shape {self.action_space.shape}, got {a.shape}")
         if not np.isfinite(a).all():
             raise ConfigError("actions contain NaN or inf; allowed: finite values in [-1, 1]")
-        auto = self._autoreset.copy()
-
-        def one(i):
-            env = self.envs[i]
-            if auto[i]:
-                self._obs[i], self._infos[i] = env.reset()
-                self._rew[i], self._term[i], self._trunc[i] = 0.0, False, False
-            else:
-                (self._obs[i], self._rew[i], self._term[i], self._trunc[i],
-                 self._infos[i]) = env.step(a[i])  # fmt: skip
-
-        self._run(one)
-        self._autoreset = self._term | self._trunc
+        if self.workers:
+            jobs = {j: ("step", a[r.start : r.stop]) for j, r in enumerate(self._chunks)}
+            infos: dict = {}
+            replies = self._request(jobs, "stepping")
+            for j in range(len(self._chunks)):
+                r = self._chunks[j]
+                obs, rew, term, trunc, info = replies[j]
+                s = slice(r.start, r.stop)
+                self._obs[s], self._rew[s], self._term[s], self._trunc[s] = obs, rew, term, trunc
+                infos = merge_infos(infos, info, r.start, self.num_envs)
+        else:
+            self._copies.step(a, self._chunks, self._run)
+            infos = batch_infos(self._copies.infos)
         return (self._obs.copy(), self._rew.copy(), self._term.copy(), self._trunc.copy(),
-                self._batch_infos())  # fmt: skip
+                infos)  # fmt: skip
+
+    # -- Gymnasium's vector env attribute access (both modes) ---------------------------
+    def get_attr(self, name: str) -> tuple:
+        """``name`` of every copy (unwrapped single env), in copy order."""
+        return self.call(name)
+
+    def call(self, name: str, *args, **kwargs) -> tuple:
+        """Call method ``name`` of every copy with ``args``/``kwargs`` (an attribute that is
+        not callable is returned); the results in copy order. With workers the arguments
+        and results are pickled."""
+        self._check_open()
+        if not self.workers:
+            return self._copies.call(name, *args, **kwargs)
+        rep = self._request({j: ("call", name, args, kwargs) for j in range(self.workers)},
+                            f"calling {name!r} of")  # fmt: skip
+        return tuple(x for j in range(self.workers) for x in rep[j])
+
+    def set_attr(self, name: str, values) -> None:
+        """Set ``name`` of every copy: ``values`` one per copy (list or tuple) or one value
+        for all."""
+        self._check_open()
+        N = self.num_envs
+        if not isinstance(values, (list, tuple)):
+            values = [values] * N
+        if len(values) != N:
+            raise ConfigError(f"set_attr values need {N} entries, got {len(values)}")
+        if not self.workers:
+            self._copies.set_attr(name, values)
+            return
+        self._request({j: ("set_attr", name, list(values[r.start : r.stop]))
+                       for j, r in enumerate(self._chunks)}, f"setting {name!r} of")  # fmt: skip
 
     def close_extras(self, **kwargs) -> None:
         if getattr(self, "_pool", None) is not None:  # (also after a failed __init__)
             self._pool.shutdown()
             self._pool = None
-        for env in getattr(self, "envs", ()):
+        if getattr(self, "_workers", None) is not None:
+            self._workers.close()
+        copies = getattr(self, "_copies", None)
+        for env in copies.envs if copies is not None else ():
             env.close()
 
 
-__all__ = ["DEMVectorEnv", "DEM_FIDELITIES", "default_threads"]
+__all__ = ["DEMVectorEnv", "DEM_FIDELITIES", "available_cpus", "batch_infos", "default_threads",
+           "default_workers", "merge_infos"]  # fmt: skip
