@@ -21,6 +21,7 @@ A worker whose caller dies (or closes the env) sees EOF on its socket and exits;
 
 from __future__ import annotations
 
+import copy
 import mmap
 import os
 import pickle
@@ -102,7 +103,9 @@ class WorkerPool:
                     b.close()
                 self.procs.append(p)
                 self.conns.append(Connection(a.detach()))
-            blob = pickle.dumps(template, protocol=pickle.HIGHEST_PROTOCOL)
+            t = copy.copy(template)
+            t.spec = None  # gym.make's spec holds a local entry-point function
+            blob = pickle.dumps(t, protocol=pickle.HIGHEST_PROTOCOL)
             self.pids = [p.pid for p in self.procs]
             self.request({j: ("init", blob, r.start, r.stop) for j, r in enumerate(chunks)},
                          "starting")  # fmt: skip
@@ -189,10 +192,11 @@ class WorkerPool:
 def _serve(conn: Connection, progress: np.ndarray) -> None:
     from .dem_vector import Copies, batch_infos
 
-    _, blob, lo, hi = conn.recv()
+    try:
+        _, blob, lo, hi = conn.recv()
+    except (EOFError, OSError):  # the caller gave up while this worker started
+        return
     template = pickle.loads(blob)
-    import copy
-
     copies = Copies([template] + [copy.deepcopy(template) for _ in range(hi - lo - 1)],
                     first=lo, progress=progress)  # fmt: skip
     conn.send(("ok", None))

@@ -6,7 +6,8 @@ What plain RLlib gets wrong on these envs, and what this module does about it:
   ``gym_env_vectorize_mode="vector_entry_point"``; :func:`make_env` then returns the
   native vector env (all copies in one Numba call; 12.9k env steps/s per runner with 64
   copies here, against ~1e3 through Gymnasium's sync vectorisation; at the DEM fidelities
-  :class:`catomenv.envs.dem_vector.DEMVectorEnv`, threads limited as Numba's below), and
+  :class:`catomenv.envs.dem_vector.DEMVectorEnv` in the runner's process, ``workers=0``
+  unless ``env_kwargs`` says otherwise: the runners are the processes), and
   Gymnasium's sync vector env for a fidelity without a native one.
 * **Seeds.** RLlib seeds env runner ``w`` with ``seed + w`` and a vector env seeds copy
   ``i`` with ``seed + i``, so runners share seeds. Here copy ``i`` of runner ``w`` is
@@ -124,6 +125,10 @@ def make_env(env_config):
         k = int(env_config.get("num_envs_per_env_runner", 1))
         return SeedShift(gym.make(env_id, **kwargs), w * (k - 1))
     n = int(env_config["num_envs"])
+    from ..envs.dem_vector import DEM_FIDELITIES
+
+    if kwargs.get("fidelity") in DEM_FIDELITIES:
+        kwargs.setdefault("workers", 0)  # RLlib's env runners are the processes
     try:
         venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
     except ConfigError:  # no native vector env for this fidelity

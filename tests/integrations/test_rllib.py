@@ -53,6 +53,7 @@ def test_vector_creator_gives_the_dem_native_vector_env():
     venv = cr.make_env({"env_id": "catomenv/PrimitiveMI-v1", "num_envs": 2, "seed": 0,
                         "env_kwargs": {"fidelity": "rigid-frames"}})  # fmt: skip
     assert isinstance(venv.unwrapped, DEMVectorEnv) and venv.num_envs == 2
+    assert venv.unwrapped.workers == 0  # single-process: the runners are the processes
     venv.close()
 
 
