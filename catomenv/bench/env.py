@@ -8,14 +8,18 @@ loaded from Numba's cache) before timing. DEM fidelities (elastic, rigid-frames)
 row per time mode: ``quasi_static`` (one loading increment of Sec. 4.1 per step, the
 fixed-schedule action, which keeps the structure loaded as in the paper's measurement)
 and ``dynamic`` (``control_interval`` DEM steps per env step, random actions), timed over
-``--dem-steps`` steps; their vector column is the DEM native vector env
-(:class:`catomenv.envs.dem_vector.DEMVectorEnv`) with ``--dem-num-envs`` copies on
-``--dem-threads`` threads (default: the CPU count), over the same env steps (steps 2 ..
-``--dem-vec-steps`` + 1 of an episode, same actions) as the single env, which is timed
-before and after it (``--dem-steps`` steps each, over as many episodes); ``ratio`` =
-vector / mean single. The load
-average of the machine at the start of each row is recorded (shared machine: compare rows
-of one run). Writes ``<out>/bench_env.json``.
+``--dem-steps`` steps; their vector columns are the DEM native vector env
+(:class:`catomenv.envs.dem_vector.DEMVectorEnv`) with ``--dem-num-envs`` copies, in worker
+processes (``vector/s``: ``--dem-workers``, default
+:func:`catomenv.envs.dem_vector.default_workers`, the shipped default) and on threads in
+this process (``threads/s``: ``--dem-threads``, default the available CPUs), over the same
+env steps (steps 2 .. ``--dem-vec-steps`` + 1 of an episode, same actions; the workers'
+start-up and first step untimed) as the single env, which is timed before and after them
+(``--dem-steps`` steps each, over as many episodes); ``ratio`` = vector / mean single,
+``t-ratio`` = threads / mean single. ``cpu`` is the CPU seconds of this process and its
+workers per wall second of the worker-mode timing (2.0: both cores of a 2-core machine
+ours). The load average of the machine at the start of each row is recorded (shared
+machine: compare rows of one run). Writes ``<out>/bench_env.json``.
 """
 
 from __future__ import annotations
@@ -50,7 +54,9 @@ def add_arguments(p):
     p.add_argument("--dem-num-envs", type=int, default=64, help="copies in the DEM vector env")
     p.add_argument("--dem-vec-steps", type=int, default=3, help="DEM vector steps to time")
     p.add_argument("--dem-threads", type=int, default=None,
-                   help="threads of the DEM vector env (default: CPU count)")
+                   help="threads of the DEM vector env's in-process column (default: CPUs)")
+    p.add_argument("--dem-workers", type=int, default=None,
+                   help="worker processes of the DEM vector env (default: default_workers)")
     p.add_argument("--out", default="out/bench", help="output directory")
 
 
@@ -97,12 +103,28 @@ def _vector(env_id, kw, n_envs, steps, fixed=False, warmup=3):
     return n_envs * steps / dt
 
 
-def _dem_pair(env_id, kw, n_envs, steps, reps, fixed, threads=None):
-    """Single env and DEM vector env over the same env steps: steps 2 .. steps + 1 of an
-    episode from the reset, the same action sequence (the fixed schedule, or random),
-    single env over ``reps`` episodes before and after the vector env. Returns
-    (single steps/s before, vector aggregate steps/s, single steps/s after)."""
+def _proc_cpu(pids) -> float | None:
+    """CPU seconds (user + system) of processes ``pids`` so far (Linux /proc), or None."""
+    total = 0.0
+    try:
+        for pid in pids:
+            with open(f"/proc/{pid}/stat") as fh:
+                f = fh.read().rsplit(")", 1)[1].split()
+            total += (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
+    return total
+
+
+def _dem_pair(env_id, kw, n_envs, steps, reps, fixed, threads=None, workers=None):
+    """Single env and DEM vector env (on threads, then in worker processes) over the same
+    env steps: steps 2 .. steps + 1 of an episode from the reset, the same action sequence
+    (the fixed schedule, or random), single env over ``reps`` episodes before and after
+    the vector envs. Returns a dict: single steps/s before and after, threads and workers
+    aggregate steps/s, the workers used and the CPU per wall second of the workers' run."""
     import gymnasium as gym
+
+    from ..envs.dem_vector import available_cpus
 
     rng = np.random.default_rng(0)
     env = gym.make(env_id, **kw)
@@ -121,19 +143,32 @@ def _dem_pair(env_id, kw, n_envs, steps, reps, fixed, threads=None):
             total += time.perf_counter() - t0
         return reps * steps / total
 
+    def vector(vkw):
+        venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point",
+                            **kw, **vkw)  # fmt: skip
+        u = venv.unwrapped
+        venv.reset(seed=0)
+        venv.step(np.repeat(acts[:1], n_envs, axis=0))
+        pids = u._workers.pids if u.workers else []
+        c0, w0 = time.process_time(), _proc_cpu(pids)
+        t0 = time.perf_counter()
+        for j in range(1, steps + 1):
+            venv.step(np.repeat(acts[j : j + 1], n_envs, axis=0))
+        dt = time.perf_counter() - t0
+        w1 = _proc_cpu(pids)
+        cpu = None if w0 is None or w1 is None else (time.process_time() - c0 + w1 - w0) / dt
+        used = u.workers
+        venv.close()
+        return n_envs * steps / dt, used, cpu
+
     s0 = single()
-    vkw = kw if threads is None else dict(kw, threads=threads)
-    venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point", **vkw)
-    venv.reset(seed=0)
-    venv.step(np.repeat(acts[:1], n_envs, axis=0))
-    t0 = time.perf_counter()
-    for j in range(1, steps + 1):
-        venv.step(np.repeat(acts[j : j + 1], n_envs, axis=0))
-    v = n_envs * steps / (time.perf_counter() - t0)
-    venv.close()
+    t = available_cpus() if threads is None else threads
+    vt, _, _ = vector({"threads": t, "workers": 0})
+    vw, used, cpu = vector({} if workers is None else {"workers": workers})
     s1 = single()
     env.close()
-    return s0, v, s1
+    return {"s0": s0, "s1": s1, "threads_v": vt, "threads": t, "workers_v": vw,
+            "workers": used, "cpu": cpu}  # fmt: skip
 
 
 def run(args) -> dict:
@@ -169,32 +204,44 @@ def run(args) -> dict:
                     else:
                         kwf = dict(kw, fidelity=fid, time_mode=mode)
                         reps = max(1, args.dem_steps // args.dem_vec_steps)
-                        s0, v, s1 = _dem_pair(env_id, kwf, args.dem_num_envs,
-                                              args.dem_vec_steps, reps, mode == "quasi_static",
-                                              args.dem_threads)  # fmt: skip
+                        d = _dem_pair(env_id, kwf, args.dem_num_envs, args.dem_vec_steps, reps,
+                                      mode == "quasi_static", args.dem_threads,
+                                      args.dem_workers)  # fmt: skip
+                        s0, s1 = d["s0"], d["s1"]
                         row["num_envs"] = args.dem_num_envs
                         row["single_steps_per_s"] = 0.5 * (s0 + s1)
                         row["single_before_after"] = [s0, s1]
-                        row["vector_steps_per_s"] = v
-                        row["threads"] = args.dem_threads
-                        row["note"] = f"DEMVectorEnv; single {s0:.1f} before, {s1:.1f} after"
+                        row["vector_steps_per_s"] = d["workers_v"]
+                        row["workers"] = d["workers"]
+                        row["vector_threads_steps_per_s"] = d["threads_v"]
+                        row["threads"] = d["threads"]
+                        row["cpu_per_wall"] = d["cpu"]
+                        row["note"] = (f"single {s0:.1f} before, {s1:.1f} after; vector: "
+                                       f"{d['workers']} workers, threads: {d['threads']}")
                         if mode == "dynamic":
                             row["note"] += "; 1000 DEM steps per env step"
                 except ConfigError as exc:
                     row["note"] = str(exc)
                 rows.append(row)
-    head = (f"{'scene':12s} {'fidelity':12s} {'time_mode':12s} {'single/s':>12s} "
-            f"{'vector/s':>14s} {'copies':>7s} {'ratio':>7s} {'load':>5s}")  # fmt: skip
+    head = (f"{'scene':12s} {'fidelity':12s} {'time_mode':12s} {'single/s':>10s} "
+            f"{'vector/s':>12s} {'copies':>6s} {'ratio':>6s} {'threads/s':>10s} "
+            f"{'t-ratio':>7s} {'cpu':>4s} {'load':>5s}")  # fmt: skip
     print(head + "  note")
     for r in rows:
         one, vec = r["single_steps_per_s"], r["vector_steps_per_s"]
+        thr = r.get("vector_threads_steps_per_s")
         r["ratio"] = vec / one if one and vec else None
-        s = "-" if one is None else f"{one:12.1f}"
-        v = "-" if vec is None else f"{vec:14.1f}"
-        q = "-" if r["ratio"] is None else f"{r['ratio']:7.2f}"
+        r["ratio_threads"] = thr / one if one and thr else None
+        s = "-" if one is None else f"{one:10.1f}"
+        v = "-" if vec is None else f"{vec:12.1f}"
+        q = "-" if r["ratio"] is None else f"{r['ratio']:6.2f}"
+        tv = "-" if thr is None else f"{thr:10.1f}"
+        tq = "-" if r["ratio_threads"] is None else f"{r['ratio_threads']:7.2f}"
+        cpu = "-" if r.get("cpu_per_wall") is None else f"{r['cpu_per_wall']:4.2f}"
         print(
-            f"{r['scene']:12s} {r['fidelity']:12s} {r['time_mode']:12s} {s:>12s} {v:>14s} "
-            f"{r['num_envs']:7d} {q:>7s} {r['load_avg']:5.1f}  {r['note']}"
+            f"{r['scene']:12s} {r['fidelity']:12s} {r['time_mode']:12s} {s:>10s} {v:>12s} "
+            f"{r['num_envs']:6d} {q:>6s} {tv:>10s} {tq:>7s} {cpu:>4s} {r['load_avg']:5.1f}  "
+            f"{r['note']}"
         )
     os.makedirs(args.out, exist_ok=True)
     path = os.path.join(args.out, "bench_env.json")
