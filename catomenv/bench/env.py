@@ -18,8 +18,12 @@ start-up and first step untimed) as the single env, which is timed before and af
 (``--dem-steps`` steps each, over as many episodes); ``ratio`` = vector / mean single,
 ``t-ratio`` = threads / mean single. ``cpu`` is the CPU seconds of this process and its
 workers per wall second of the worker-mode timing (2.0: both cores of a 2-core machine
-ours). The load average of the machine at the start of each row is recorded (shared
-machine: compare rows of one run). Writes ``<out>/bench_env.json``.
+ours), ``s-cpu`` the same of the single env, ``eff`` the workers' env steps per CPU second
+over the single env's (the parallel efficiency, which the machine's other jobs do not
+change: with Linux's autogroup scheduling a busy machine gives this process tree one
+session's share of the cores, so ``ratio`` is ``eff`` x the cores it got). The load
+average of the machine at the start of each row is recorded (shared machine: compare rows
+of one run). Writes ``<out>/bench_env.json``.
 """
 
 from __future__ import annotations
@@ -132,15 +136,19 @@ def _dem_pair(env_id, kw, n_envs, steps, reps, fixed, threads=None, workers=None
     if fixed:
         acts[:] = 0.0  # the paper's fixed schedule (the zero action)
 
+    cpu_single = [0.0, 0.0]  # CPU s, wall s of the single env's timed steps
+
     def single():
         total = 0.0
         for _ in range(reps):
             env.reset(seed=0)
             env.step(acts[0])
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             for j in range(1, steps + 1):
                 env.step(acts[j])
             total += time.perf_counter() - t0
+            cpu_single[0] += time.process_time() - c0
+        cpu_single[1] += total
         return reps * steps / total
 
     def vector(vkw):
@@ -168,7 +176,7 @@ def _dem_pair(env_id, kw, n_envs, steps, reps, fixed, threads=None, workers=None
     s1 = single()
     env.close()
     return {"s0": s0, "s1": s1, "threads_v": vt, "threads": t, "workers_v": vw,
-            "workers": used, "cpu": cpu}  # fmt: skip
+            "workers": used, "cpu": cpu, "cpu_single": cpu_single[0] / cpu_single[1]}  # fmt: skip
 
 
 def run(args) -> dict:
@@ -216,6 +224,10 @@ def run(args) -> dict:
                         row["vector_threads_steps_per_s"] = d["threads_v"]
                         row["threads"] = d["threads"]
                         row["cpu_per_wall"] = d["cpu"]
+                        row["single_cpu_per_wall"] = d["cpu_single"]
+                        if d["cpu"]:  # env steps per CPU second, vector (workers) / single
+                            row["per_cpu_ratio"] = (d["workers_v"] / d["cpu"]) / (
+                                row["single_steps_per_s"] / d["cpu_single"])
                         row["note"] = (f"single {s0:.1f} before, {s1:.1f} after; vector: "
                                        f"{d['workers']} workers, threads: {d['threads']}")
                         if mode == "dynamic":
@@ -225,7 +237,7 @@ def run(args) -> dict:
                 rows.append(row)
     head = (f"{'scene':12s} {'fidelity':12s} {'time_mode':12s} {'single/s':>10s} "
             f"{'vector/s':>12s} {'copies':>6s} {'ratio':>6s} {'threads/s':>10s} "
-            f"{'t-ratio':>7s} {'cpu':>4s} {'load':>5s}")  # fmt: skip
+            f"{'t-ratio':>7s} {'cpu':>4s} {'s-cpu':>5s} {'eff':>4s} {'load':>5s}")  # fmt: skip
     print(head + "  note")
     for r in rows:
         one, vec = r["single_steps_per_s"], r["vector_steps_per_s"]
@@ -238,9 +250,12 @@ def run(args) -> dict:
         tv = "-" if thr is None else f"{thr:10.1f}"
         tq = "-" if r["ratio_threads"] is None else f"{r['ratio_threads']:7.2f}"
         cpu = "-" if r.get("cpu_per_wall") is None else f"{r['cpu_per_wall']:4.2f}"
+        scpu = "-" if r.get("single_cpu_per_wall") is None else f"{r['single_cpu_per_wall']:5.2f}"
+        eff = "-" if r.get("per_cpu_ratio") is None else f"{r['per_cpu_ratio']:4.2f}"
         print(
             f"{r['scene']:12s} {r['fidelity']:12s} {r['time_mode']:12s} {s:>10s} {v:>12s} "
-            f"{r['num_envs']:6d} {q:>6s} {tv:>10s} {tq:>7s} {cpu:>4s} {r['load_avg']:5.1f}  "
+            f"{r['num_envs']:6d} {q:>6s} {tv:>10s} {tq:>7s} {cpu:>4s} {scpu:>5s} {eff:>4s} "
+            f"{r['load_avg']:5.1f}  "
             f"{r['note']}"
         )
     os.makedirs(args.out, exist_ok=True)

@@ -14,14 +14,39 @@ episode ends resets that copy (its action ignored, reward 0, terminated/truncate
 its info the reset info), and ``info`` holds every key of the copies' infos as an array
 with the ``_key`` mask of the copies that have it (:meth:`VectorEnv._add_info`).
 
-Parallel across copies: the copies are split into ``threads`` contiguous chunks stepped on
-Python threads; the DEM step loop (:func:`catomenv.physics.step.run_steps`) releases the
-GIL, the driver's Python bookkeeping between its calls does not. Measured (README,
-``catomenv bench env``): ``run_steps`` is 60-85 % of a DEM env step (pump Nz = 4, square
-4x1), which bounds the gain of two threads on two cores below 2x, and to nothing on a
-machine whose cores are busy. ``threads`` (default :func:`default_threads`: the
-environment variable ``CATOMENV_DEM_THREADS`` or Numba's thread count, at most
-``num_envs``; 1: every copy in the caller's thread) does not change any number.
+Parallel across copies, two ways (no setting changes a number):
+
+* **worker processes** (``workers=k >= 1``, :mod:`catomenv.envs.dem_workers`): the copies
+  are split into ``k`` contiguous chunks, each held and stepped by one worker process, a
+  fresh interpreter (not a fork: the caller's Numba, torch and pool threads stay out; its
+  Numba kernels come from the on-disk cache, ~1-2 s of start-up per env, in parallel
+  across the workers) that receives the pickled template. A step sends each worker its
+  actions and gets back its chunk's obs, rewards, terminated, truncated and the chunk's
+  vector info, merged into the same arrays and masks as one ``_add_info`` over all
+  copies (:func:`merge_infos`); pickled messages over socket pairs (the messages are
+  0.1-1 % of a step, so shared memory would gain nothing measurable). A worker that
+  raises re-raises its exception here with a note naming the copy and its traceback; a
+  worker that dies raises :class:`catomenv.errors.WorkerError` naming it and the copy it
+  was stepping and closes the env (never a hang); :meth:`close`, garbage collection and
+  interpreter exit end the workers; reset/step after close raise Gymnasium's
+  ``ClosedEnvironmentError``. The copies are not in this process: :attr:`envs` raises,
+  :meth:`get_attr` / :meth:`set_attr` / :meth:`call` reach them (pickled), and the env
+  cannot be pickled.
+* **threads** (``workers=0``): the copies live in this process (:attr:`envs`), split into
+  ``threads`` chunks on Python threads; the DEM step loop
+  (:func:`catomenv.physics.step.run_steps`) releases the GIL, the driver's Python
+  bookkeeping between its calls (20-50 % of a DEM env step) does not.
+
+Defaults (:func:`default_workers`, :func:`default_threads`): worker processes, one per
+available CPU (at most ``num_envs``), when there are two or more CPUs and copies, else
+every copy in the caller's thread; ``CATOMENV_DEM_WORKERS`` (0-1024) and
+``CATOMENV_DEM_THREADS`` (1-1024) override them, ``threads=`` alone selects threads.
+Measured on this 2-core machine (``catomenv bench env --scenes pump-4,square-4x1
+--fidelity rigid-frames,elastic --dem-steps 20 --dem-num-envs 64 --dem-vec-steps 3``,
+aggregate env steps/s of 64 copies over the single env in the same run): see the README
+speed table; 2 threads were 0.69-1.49x (pump Nz = 4 dynamic 0.69-0.86x, slower than one
+thread), 2 worker processes MEASURED_WORKERS. Two cores cap either at 2x (the workers
+share them with the caller and the machine's other jobs).
 
 What is not batched: the copies are not stepped in one kernel call (the loading program
 of :class:`catomenv.measure.quasistatic.QuasiStaticDriver` runs per copy in Python; a
