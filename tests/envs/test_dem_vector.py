@@ -24,6 +24,9 @@ from catomenv.errors import ConfigError, WorkerError
 def assert_infos_equal(native: dict, sync: dict) -> None:
     assert set(native) == set(sync)
     for k in sync:
+        if isinstance(sync[k], dict):
+            assert_infos_equal(native[k], sync[k])
+            continue
         a, b = np.asarray(native[k]), np.asarray(sync[k])
         assert a.shape == b.shape, k
         if b.dtype == object:
@@ -270,3 +273,25 @@ def test_close_and_garbage_collection_end_the_workers():
     del v
     gc.collect()
     assert all(_gone(p) for p in pids)
+
+
+def test_merged_chunk_infos_equal_the_batched_infos_of_all_copies():
+    """merge_infos of per-chunk vector infos = batch_infos (Gymnasium's _add_info) of all
+    copies: keys first seen in a later chunk, masks, object and array values, nested dicts."""
+    from catomenv.envs.dem_vector import merge_infos
+
+    infos = [{"a": 1.0, "m": np.arange(3)}, {"a": 2.0},
+             {"a": 3.0, "end": "instability", "d": {"x": True}}, {},
+             {"m": np.ones(3, np.int64), "end": "time_limit", "n": 4}]  # fmt: skip
+    mask = np.array([True, False, True, True, True])
+    for m in (None, mask):
+        whole = batch_infos(infos, m)
+        for chunks in ([range(0, 2), range(2, 5)], [range(0, 1), range(1, 3), range(3, 5)]):
+            merged: dict = {}
+            for r in chunks:
+                mr = None if m is None else m[r.start : r.stop]
+                sub = batch_infos(infos[r.start : r.stop], mr)
+                merged = merge_infos(merged, sub, r.start, len(infos))
+            assert list(merged) == list(whole)
+            assert_infos_equal(merged, whole)
+            assert merged["_end"].tolist() == [False, False, True, False, True]
