@@ -43,10 +43,15 @@ every copy in the caller's thread; ``CATOMENV_DEM_WORKERS`` (0-1024) and
 ``CATOMENV_DEM_THREADS`` (1-1024) override them, ``threads=`` alone selects threads.
 Measured on this 2-core machine (``catomenv bench env --scenes pump-4,square-4x1
 --fidelity rigid-frames,elastic --dem-steps 20 --dem-num-envs 64 --dem-vec-steps 3``,
-aggregate env steps/s of 64 copies over the single env in the same run): see the README
-speed table; 2 threads were 0.69-1.49x (pump Nz = 4 dynamic 0.69-0.86x, slower than one
-thread), 2 worker processes MEASURED_WORKERS. Two cores cap either at 2x (the workers
-share them with the caller and the machine's other jobs).
+aggregate env steps/s of 64 copies over the single env in the same run; README speed
+table): 2 threads 0.69-1.49x at load 0.4 (pump Nz = 4 dynamic 0.69-0.86x: slower than one
+thread, hence the default 1), 0.58-1.50x at load 3.5-4.9; 2 worker processes 0.81-1.14x at
+load 3.5-4.9, where the machine's other sessions left this process tree 0.5-1.1 of the two
+cores (autogroup scheduling), and 0.79-1.16x the single env's env steps per CPU second: no
+measurable cost per step (the caller's CPU is 0.07-0.24 % of a vector step's wall time),
+so an expected ~2x on two free cores (the most two cores give; not measured: no quiet
+moment that session). Start-up: 1.5-3.5 s per vector
+env (the workers import catomenv and load the Numba cache in parallel).
 
 What is not batched: the copies are not stepped in one kernel call (the loading program
 of :class:`catomenv.measure.quasistatic.QuasiStaticDriver` runs per copy in Python; a
