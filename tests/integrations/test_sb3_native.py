@@ -89,3 +89,33 @@ def test_native_vector_env_accepts_n_chunks():
     a = np.random.default_rng(0).uniform(-1, 1, v.action_space.shape).astype(np.float32)
     for x, y in zip(v.step(a)[:4], s.step(a)[:4]):
         np.testing.assert_array_equal(x, y)
+
+
+def test_native_vec_env_over_dem_worker_processes_equals_in_process_copies():
+    """SB3's view of the DEM vector env: worker processes (2) and in-process copies give the
+    same observations, rewards, dones and infos through same-step resets."""
+    kw = dict(Nz=2, fidelity="rigid-frames", time_mode="dynamic", control_interval=300,
+              max_steps=3)  # fmt: skip
+    envs = [NativeVecEnv(gym.make_vec("catomenv/PumpActuator-v1", num_envs=3,
+                                      vectorization_mode="vector_entry_point", workers=w, **kw))
+            for w in (2, 0)]  # fmt: skip
+    assert [e.venv.unwrapped.workers for e in envs] == [2, 0]
+    for e in envs:
+        e.seed(7)
+    np.testing.assert_array_equal(envs[0].reset(), envs[1].reset())
+    rng = np.random.default_rng(0)
+    n_done = 0
+    for _ in range(7):
+        a = rng.uniform(-1, 1, (3,) + envs[0].action_space.shape).astype(np.float32)
+        (o0, r0, d0, i0), (o1, r1, d1, i1) = envs[0].step(a), envs[1].step(a)
+        np.testing.assert_array_equal(o0, o1)
+        np.testing.assert_array_equal(r0, r1)
+        np.testing.assert_array_equal(d0, d1)
+        for x, y in zip(i0, i1):
+            assert set(x) == set(y)
+            for k in y:
+                np.testing.assert_array_equal(x[k], y[k], err_msg=k)
+        n_done += int(d0.sum())
+    assert n_done >= 3
+    for e in envs:
+        e.close()
