@@ -45,9 +45,9 @@ Measured on this 2-core machine (``catomenv bench env --scenes pump-4,square-4x1
 --fidelity rigid-frames,elastic --dem-steps 20 --dem-num-envs 64 --dem-vec-steps 3``,
 aggregate env steps/s of 64 copies over the single env in the same run; README speed
 table): 2 threads 0.69-1.49x at load 0.4 (pump Nz = 4 dynamic 0.69-0.86x: slower than one
-thread, hence the default 1), 0.58-1.50x at load 3.5-4.9; 2 worker processes 0.81-1.14x at
-load 3.5-4.9, where the machine's other sessions left this process tree 0.5-1.1 of the two
-cores (autogroup scheduling), and 0.79-1.16x the single env's env steps per CPU second: no
+thread, hence the default 1), 0.58-1.50x at load 3.5-6.4; 2 worker processes 0.62-1.17x at
+load 3.5-6.4, where the machine's other sessions left this process tree 0.47-1.06 of the two
+cores (autogroup scheduling), and 0.77-1.16x the single env's env steps per CPU second: no
 measurable cost per step (the caller's CPU is 0.07-0.24 % of a vector step's wall time),
 so an expected ~2x on two free cores (the most two cores give; not measured: no quiet
 moment that session). Start-up: 1.5-3.5 s per vector
