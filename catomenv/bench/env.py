@@ -14,7 +14,8 @@ processes (``vector/s``: ``--dem-workers``, default
 :func:`catomenv.envs.dem_vector.default_workers`, the shipped default) and on threads in
 this process (``threads/s``: ``--dem-threads``, default the available CPUs), over the same
 env steps (steps 2 .. ``--dem-vec-steps`` + 1 of an episode, same actions; the workers'
-start-up and first step untimed) as the single env, which is timed before and after them
+start-up and first step untimed; their seconds in the JSON,
+``startup_s_threads_workers``) as the single env, which is timed before and after them
 (``--dem-steps`` steps each, over as many episodes); ``ratio`` = vector / mean single,
 ``t-ratio`` = threads / mean single. ``cpu`` is the CPU seconds of this process and its
 workers per wall second of the worker-mode timing (2.0: both cores of a 2-core machine
@@ -152,11 +153,13 @@ def _dem_pair(env_id, kw, n_envs, steps, reps, fixed, threads=None, workers=None
         return reps * steps / total
 
     def vector(vkw):
+        ts = time.perf_counter()
         venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point",
                             **kw, **vkw)  # fmt: skip
         u = venv.unwrapped
         venv.reset(seed=0)
         venv.step(np.repeat(acts[:1], n_envs, axis=0))
+        startup = time.perf_counter() - ts
         pids = u._workers.pids if u.workers else []
         c0, w0 = time.process_time(), _proc_cpu(pids)
         t0 = time.perf_counter()
@@ -167,16 +170,17 @@ def _dem_pair(env_id, kw, n_envs, steps, reps, fixed, threads=None, workers=None
         cpu = None if w0 is None or w1 is None else (time.process_time() - c0 + w1 - w0) / dt
         used = u.workers
         venv.close()
-        return n_envs * steps / dt, used, cpu
+        return n_envs * steps / dt, used, cpu, startup
 
     s0 = single()
     t = available_cpus() if threads is None else threads
-    vt, _, _ = vector({"threads": t, "workers": 0})
-    vw, used, cpu = vector({} if workers is None else {"workers": workers})
+    vt, _, _, st = vector({"threads": t, "workers": 0})
+    vw, used, cpu, sw = vector({} if workers is None else {"workers": workers})
     s1 = single()
     env.close()
     return {"s0": s0, "s1": s1, "threads_v": vt, "threads": t, "workers_v": vw,
-            "workers": used, "cpu": cpu, "cpu_single": cpu_single[0] / cpu_single[1]}  # fmt: skip
+            "workers": used, "cpu": cpu, "cpu_single": cpu_single[0] / cpu_single[1],
+            "startup": [st, sw]}  # fmt: skip
 
 
 def run(args) -> dict:
@@ -224,6 +228,8 @@ def run(args) -> dict:
                         row["vector_threads_steps_per_s"] = d["threads_v"]
                         row["threads"] = d["threads"]
                         row["cpu_per_wall"] = d["cpu"]
+                        # s from make_vec to after the first step: threads, workers
+                        row["startup_s_threads_workers"] = d["startup"]
                         row["single_cpu_per_wall"] = d["cpu_single"]
                         if d["cpu"]:  # env steps per CPU second, vector (workers) / single
                             row["per_cpu_ratio"] = (d["workers_v"] / d["cpu"]) / (

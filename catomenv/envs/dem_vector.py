@@ -19,7 +19,7 @@ Parallel across copies, two ways (no setting changes a number):
 * **worker processes** (``workers=k >= 1``, :mod:`catomenv.envs.dem_workers`): the copies
   are split into ``k`` contiguous chunks, each held and stepped by one worker process, a
   fresh interpreter (not a fork: the caller's Numba, torch and pool threads stay out; its
-  Numba kernels come from the on-disk cache, ~1-2 s of start-up per env, in parallel
+  Numba kernels come from the on-disk cache: seconds of start-up per env, in parallel
   across the workers) that receives the pickled template. A step sends each worker its
   actions and gets back its chunk's obs, rewards, terminated, truncated and the chunk's
   vector info, merged into the same arrays and masks as one ``_add_info`` over all
@@ -50,8 +50,9 @@ load 3.5-6.4, where the machine's other sessions left this process tree 0.47-1.0
 cores (autogroup scheduling), and 0.77-1.16x the single env's env steps per CPU second: no
 measurable cost per step (the caller's CPU is 0.07-0.24 % of a vector step's wall time),
 so an expected ~2x on two free cores (the most two cores give; not measured: no quiet
-moment that session). Start-up: 1.5-3.5 s per vector
-env (the workers import catomenv and load the Numba cache in parallel).
+moment that session). Start-up: 3.4-4.6 s per vector
+env at load 4-6 (in parallel per worker: import 0.4 s, unpickling the template and with it
+loading the Numba cache 1.7 s; deep copies 4 ms per copy).
 
 What is not batched: the copies are not stepped in one kernel call (the loading program
 of :class:`catomenv.measure.quasistatic.QuasiStaticDriver` runs per copy in Python; a
