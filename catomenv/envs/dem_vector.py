@@ -93,16 +93,15 @@ def _env_int(name: str, lo: int, hi: int) -> int | None:
 
 
 def available_cpus() -> int:
-    """CPUs this process may use: its CPU affinity (``os.sched_getaffinity``; the CPU count
-    where that is missing), at most Numba's thread count (``NUMBA_NUM_THREADS`` or what
-    ``numba.set_num_threads`` set, e.g. the RLlib creators' per-runner limit)."""
-    try:
-        n = len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - macOS, Windows
-        n = os.cpu_count() or 1
+    """CPUs this process may use: :func:`catomenv.sweep.worker.cpu_budget` (its CPU
+    affinity, at most ``OMP_NUM_THREADS``, which Ray sets to a task's CPUs), at most
+    Numba's thread count (``NUMBA_NUM_THREADS`` or what ``numba.set_num_threads`` set, e.g.
+    the sweep workers' and RLlib creators' limit)."""
     import numba
 
-    return max(1, min(n, int(numba.get_num_threads())))
+    from ..sweep.worker import cpu_budget
+
+    return max(1, min(cpu_budget(), int(numba.get_num_threads())))
 
 
 def default_workers(num_envs: int) -> int:
