@@ -23,8 +23,9 @@ Parallel across copies, two ways (no setting changes a number):
   across the workers) that receives the pickled template. A step sends each worker its
   actions and gets back its chunk's obs, rewards, terminated, truncated and the chunk's
   vector info, merged into the same arrays and masks as one ``_add_info`` over all
-  copies (:func:`merge_infos`); pickled messages over socket pairs (the messages are
-  0.1-1 % of a step, so shared memory would gain nothing measurable). A worker that
+  copies (:func:`merge_infos`); pickled messages over socket pairs (the caller's CPU per
+  vector step, messages and merge included, is 0.07-0.24 % of its wall time, so shared
+  memory would gain nothing measurable). A worker that
   raises re-raises its exception here with a note naming the copy and its traceback; a
   worker that dies raises :class:`catomenv.errors.WorkerError` naming it and the copy it
   was stepping and closes the env (never a hang); :meth:`close`, garbage collection and
