@@ -91,6 +91,15 @@ class WorkerPool:
         code = ("import sys; sys.path.insert(0, sys.argv[1]); "
                 "from catomenv.envs.dem_workers import main; main()")  # fmt: skip
         pfd = self._pfile.fileno()
+        t = copy.copy(template)
+        t.spec = None  # gym.make's spec holds a local entry-point function
+        try:
+            blob = pickle.dumps(t, protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception as exc:
+            exc.add_note("DEMVectorEnv with workers pickles its template env for the worker "
+                         "processes; an env that cannot be pickled needs workers=0")  # fmt: skip
+            self.close()
+            raise
         try:
             for j in range(k):
                 a, b = socket.socketpair()
@@ -103,9 +112,6 @@ class WorkerPool:
                     b.close()
                 self.procs.append(p)
                 self.conns.append(Connection(a.detach()))
-            t = copy.copy(template)
-            t.spec = None  # gym.make's spec holds a local entry-point function
-            blob = pickle.dumps(t, protocol=pickle.HIGHEST_PROTOCOL)
             self.pids = [p.pid for p in self.procs]
             self.request({j: ("init", blob, r.start, r.stop) for j, r in enumerate(chunks)},
                          "starting")  # fmt: skip

@@ -295,3 +295,14 @@ def test_merged_chunk_infos_equal_the_batched_infos_of_all_copies():
             assert list(merged) == list(whole)
             assert_infos_equal(merged, whole)
             assert merged["_end"].tolist() == [False, False, True, False, True]
+
+
+def test_a_template_that_cannot_be_pickled_is_refused_before_any_worker_starts():
+    env = gym.make("catomenv/PumpActuator-v1", **PUMP_DYN).unwrapped
+    env.hook = lambda x: x  # not picklable
+    with pytest.raises(Exception, match="lambda") as e:
+        DEMVectorEnv.from_env(env, 2, workers=2)
+    assert "workers=0" in "\n".join(e.value.__notes__)
+    v = DEMVectorEnv.from_env(env, 2, workers=0)  # in this process: deep copies
+    assert len(v.envs) == 2
+    v.close()
