@@ -13,9 +13,11 @@ from __future__ import annotations
 import json
 import math
 import os
+import resource
 import shutil
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 
 from ..errors import CatomenvError, ConfigError
@@ -36,11 +38,17 @@ def yade_available() -> bool:
     return yade_executable() is not None
 
 
+def scripts() -> list[str]:
+    """Names of the runnable Yade scripts (``yade_scripts/*.py``; ``_*.py`` are modules they
+    import, e.g. ``_shared.py``)."""
+    return sorted(p.stem for p in SCRIPTS_DIR.glob("*.py") if not p.stem.startswith("_"))
+
+
 def _script_path(name: str) -> Path:
     stem = name[:-3] if name.endswith(".py") else name
     path = SCRIPTS_DIR / f"{stem}.py"
-    if not path.is_file():
-        known = sorted(p.stem for p in SCRIPTS_DIR.glob("*.py"))
+    if stem.startswith("_") or not path.is_file():
+        known = scripts()
         raise ConfigError(f"Yade script {name!r} unknown; choose one of {known}")
     return path
 
@@ -49,7 +57,9 @@ def _tail(text: str, n: int = 25) -> str:
     return "\n".join(text.strip().splitlines()[-n:])
 
 
-def run_yade_script(name: str, params: dict, timeout: float = 600.0) -> dict:
+def run_yade_script(
+    name: str, params: dict, timeout: float = 600.0, usage: dict | None = None
+) -> dict:
     """Run ``yade -j1 -n -x yade_scripts/<name>.py`` with ``params`` and return its JSON result.
 
     Parameters
@@ -60,6 +70,9 @@ def run_yade_script(name: str, params: dict, timeout: float = 600.0) -> dict:
         JSON-serialisable parameters (SI units); they override the script's defaults.
     timeout : float
         Wall-clock limit in s, in (0, 86400].
+    usage : dict, optional
+        Filled with the Yade process's ``cpu_s`` (user + system CPU time of the child,
+        getrusage; start-up included) and ``wall_s`` (s).
 
     Raises
     ------
@@ -88,6 +101,7 @@ def run_yade_script(name: str, params: dict, timeout: float = 600.0) -> dict:
             f.write(payload)
         env = dict(os.environ, CATOMENV_YADE_PARAMS=p_path, CATOMENV_YADE_OUT=o_path)
         cmd = [exe, "-j1", "-n", "-x", str(script)]
+        r0, w0 = resource.getrusage(resource.RUSAGE_CHILDREN), time.perf_counter()
         try:
             proc = subprocess.run(
                 cmd, cwd=tmp, env=env, capture_output=True, text=True, timeout=timeout
@@ -100,6 +114,10 @@ def run_yade_script(name: str, params: dict, timeout: float = 600.0) -> dict:
                 f"Yade script {script.name} timed out after {timeout:g} s; "
                 f"stderr tail:\n{_tail(err)}"
             ) from None
+        if usage is not None:
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            usage["cpu_s"] = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+            usage["wall_s"] = time.perf_counter() - w0
         if proc.returncode != 0:
             raise CatomenvError(
                 f"Yade script {script.name} failed (exit code {proc.returncode}); "
@@ -466,3 +484,71 @@ def scene_points(
         "dump_contacts": bool(dump_contacts),
     }
     return run_yade_script("scene_points", params, timeout=timeout)
+
+
+#: catomenv.measure.quasistatic.Approach fields that yade_scripts/scene_program.py takes
+PROGRAM_KEYS = ("speed", "creep_profile", "creep_chunk", "unbalanced_tol", "force_rtol",
+                "check_every", "max_relax_steps", "average_steps", "average_samples")  # fmt: skip
+
+
+def scene_program_params(
+    scene, plan, *, dt: float, approach, creep: float, creep_steps: int, damping: float,
+    reconnect_every: int = 1, cpu_budget_s: float | None = None,
+) -> dict:  # fmt: skip
+    """Parameters of ``yade_scripts/scene_program.py``: catomenv's fixed quasi-static program
+    (:meth:`catomenv.measure.quasistatic.QuasiStaticDriver.increment`) on ``scene``.
+
+    ``plan``: [(kind, dz), ...], kind ``"lifting"`` or ``"yield"``, dz the wall increment
+    (m; + up, - down), as a catomenv run took them; ``dt`` (s) catomenv's time step;
+    ``approach`` an :class:`~catomenv.measure.quasistatic.Approach` (speed m/s, tolerances,
+    check interval, average); ``creep`` (m) and ``creep_steps`` the driver's final approach
+    (``QuasiStaticDriver.creep`` / ``.creep_steps``, scaled for the scene);
+    ``damping`` Cundall's (-); ``cpu_budget_s`` (s): the script stops after the point at
+    which its CPU time passes it (at least one point; None: no limit).
+    """
+    pts = []
+    for k, item in enumerate(plan):
+        try:
+            kind, dz = item
+        except (TypeError, ValueError):
+            raise ConfigError(f"plan[{k}] must be (kind, dz), got {item!r}") from None
+        if kind not in ("lifting", "yield"):
+            raise ConfigError(f"plan[{k}] kind must be 'lifting' or 'yield', got {kind!r}")
+        dz = check_real(f"plan[{k}] dz", dz, -1e-2, 1e-2, unit="m")
+        if (kind == "lifting") != (dz > 0):
+            need = "> 0" if kind == "lifting" else "< 0"
+            raise ConfigError(f"plan[{k}]: a {kind} increment needs dz {need} (m), got {dz!r}")
+        pts.append([kind, dz])
+    if not pts:
+        raise ConfigError("plan must not be empty")
+    params = {
+        "scene": scene_params(scene),
+        "plan": pts,
+        "dt": check_real("dt", dt, 0.0, 1.0, lo_open=True, unit="s"),
+        "creep": check_real("creep", creep, 0.0, 1e-2, unit="m"),
+        "creep_steps": check_int("creep_steps", creep_steps, 1, 10**9),
+        "damping": check_real("damping", damping, 0.0, 1.0, hi_open=True),
+        "reconnect_every": check_int("reconnect_every", reconnect_every, 1, 10**6),
+        "cpu_budget_s": 1e30 if cpu_budget_s is None else check_real(
+            "cpu_budget_s", cpu_budget_s, 0.0, 1e6, lo_open=True, unit="s"),
+    }  # fmt: skip
+    for k in PROGRAM_KEYS:
+        v = getattr(approach, k)
+        params[k] = v if isinstance(v, str) else float(v) if isinstance(v, float) else int(v)
+    return params
+
+
+def scene_program(scene, plan, *, timeout: float = 3600.0, usage: dict | None = None,
+                  **kwargs) -> dict:  # fmt: skip
+    """Run catomenv's fixed quasi-static program in Yade on ``scene`` (same dt, increments,
+    final approach and tolerances; ``yade_scripts/scene_program.py``; the parameters:
+    :func:`scene_program_params`). ``usage`` gets the Yade process's CPU and wall time (s).
+
+    Returns the script's JSON: ``points`` (per increment: ``kind``, ``dz_m``, ``dH_m``,
+    ``force_N``, ``converged``, ``unbalanced``, ``weak_bonds``, ``steps``, ``cpu_s``,
+    ``wall_s``, ``reconnect_cpu_s``), ``settle`` (the initial relaxation: ``steps``,
+    ``cpu_s``, ``wall_s``), ``n_bodies``, ``n_interactions``, ``dt_s``, ``steps_total``,
+    ``cpu_s_process``, ``budget_hit``, ``yade_version``, ``params``.
+    """
+    params = scene_program_params(scene, plan, **kwargs)
+    return run_yade_script("scene_program", params, timeout=timeout, usage=usage)
