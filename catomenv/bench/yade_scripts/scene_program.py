@@ -22,7 +22,8 @@
 # self-checking program's diagnostics and refinement (catomenv.measure.adaptive).
 # The index rule (Sec. 3.3) runs in Python (a PyRunner after each `reconnect_every`-th
 # step, as scene_points.py); its CPU time is reported apart (`reconnect_cpu_s`).
-# Points stop early once the process CPU time exceeds `cpu_budget_s` (at least one point).
+# Points stop early once the process CPU time exceeds `cpu_budget_s` (at least one point
+# unless a point passes twice the budget: it is abandoned, `aborted_point`).
 #
 # Run:  CATOMENV_YADE_PARAMS=p.json CATOMENV_YADE_OUT=o.json yade -j1 -n -x scene_program.py
 import math
@@ -74,8 +75,10 @@ STATE = {"dH": 0.0}
 
 
 def run(n):
-    if n > 0:
-        O.run(int(n), True)
+    # O.step() runs the step in this thread; O.run(n, True) hands it to Yade's loop thread and
+    # O.wait() polls it, which costs tens of ms of wall time per call at these short runs
+    for _ in range(int(n)):
+        O.step()
 
 
 def move(dz, n_steps=None):
@@ -115,9 +118,18 @@ def creep_move(dz, n_steps):
     return smooth_move(dz, n_steps)
 
 
+class OverBudget(Exception):
+    """The CPU time passed twice the budget inside a point: the run ends there."""
+
+
+HARD = 2.0 * float(P["cpu_budget_s"])
+
+
 def relax(tol, rtol):
     n, f_prev, ub = 0, None, math.inf
     while n < P["max_relax_steps"]:
+        if time.process_time() > HARD:
+            raise OverBudget
         run(CE)
         n += CE
         f = SC.wall_fz()
@@ -155,9 +167,14 @@ settle_steps, _, _ = relax(10.0 * P["unbalanced_tol"], 10.0 * P["force_rtol"])
 settle = {"steps": O.iter - it0, "cpu_s": time.process_time() - t_cpu0,
           "wall_s": time.perf_counter() - t_wall0, "reconnect_cpu_s": REC_CPU[0]}  # fmt: skip
 points = []
+aborted = None
 for kind, dz in P["plan"]:
     c0, w0, i0, r0 = time.process_time(), time.perf_counter(), O.iter, REC_CPU[0]
-    f, ok, ub = increment(float(dz))
+    try:
+        f, ok, ub = increment(float(dz))
+    except OverBudget:
+        aborted = {"kind": kind, "steps": O.iter - i0, "cpu_s": time.process_time() - c0}
+        break
     points.append({
         "kind": kind,
         "dz_m": float(dz),
@@ -184,6 +201,7 @@ _shared.write_result(
         "steps_total": O.iter,
         "cpu_s_process": time.process_time(),
         "budget_hit": len(points) < len(P["plan"]),
+        "aborted_point": aborted,
         "yade_version": _shared.yade_version(),
         "params": {k: v for k, v in P.items() if k != "scene"},
     }
