@@ -130,13 +130,32 @@ def measured_forces(lifting_steps, yield_steps=None) -> int:
     return n
 
 
-def plan_from_points(points: list[dict]) -> list[tuple[str, float]]:
-    """The increments [(kind, dz m)] that produced the clock's points (dz = dH_k - dH_{k-1},
-    dH_{-1} = 0): what Yade repeats."""
-    out, prev = [], 0.0
-    for p in points:
-        out.append((p["kind"], p["dH_m"] - prev))
-        prev = p["dH_m"]
+def plan_from_points(points: list[dict], cfg=None, creep: float | None = None) -> list:
+    """The increments [(kind, dz m)] that produced the clock's points: what Yade repeats.
+
+    With the config and the driver's ``creep`` (m): the increments exactly as
+    :func:`catomenv.measure.quasistatic.run_program` computed them (lifting: target - dH,
+    at least the creep; yield: -back_r r), so a replay on a fresh driver is bit-identical.
+    Without: dH_k - dH_{k-1} (dH_{-1} = 0), equal to rounding.
+    """
+    out, prev, k = [], 0.0, 0
+    if cfg is not None:
+        import numpy as np
+
+        p, r = cfg.program, cfg.scene.r
+        targets = np.linspace(p.dH_start_r * r, p.dH_end_r * r, p.n_points)
+        back = p.back_r * r
+    for pt in points:
+        if cfg is None:
+            dz = pt["dH_m"] - prev
+        elif pt["kind"] == "lifting":
+            dz = float(targets[k]) - prev
+            dz = creep if dz < creep else dz
+            k += 1
+        else:
+            dz = -back
+        out.append((pt["kind"], dz))
+        prev = pt["dH_m"]
     return out
 
 
@@ -316,7 +335,7 @@ def run_yade_on(name: str, pts: list[dict], drv, budget: float) -> dict:
     n = before_deactivation(pts)
     if n == 0:
         return {"skipped": "a module deactivated in the first point (Yade has no deactivation)"}
-    plan = plan_from_points(pts[:n])
+    plan = plan_from_points(pts[:n], cfg, drv.creep)
     usage: dict = {}
     res = _yade.scene_program(build_scene(cfg), plan, dt=drv.sim.dt, approach=drv.approach,
                               creep=drv.creep, creep_steps=drv.creep_steps,
