@@ -2,8 +2,8 @@
 # Yade reference: throughput of a strongly bonded simple-cubic packing of catoms.
 #
 # Run:  CATOMENV_YADE_PARAMS=p.json CATOMENV_YADE_OUT=o.json yade -j1 -n -x dem_packing.py
-# (or `yade -j1 -n -x dem_packing.py p.json o.json`). Self-contained: system Python inside
-# Yade 2023.02a, no catomenv. SI units.
+# (or `yade -j1 -n -x dem_packing.py p.json o.json`). System Python inside
+# Yade 2023.02a, no catomenv (read_params / write_result: _shared.py). SI units.
 #
 # Scene (docs/yade-reference.md): nx*ny*nz spheres, r = 65 um, on a simple-cubic lattice of
 # spacing 2r, body id = ix + nx*(iy + ny*iz), centre (2r ix, 2r iy, 2r iz). CohFrictMat with
@@ -13,7 +13,6 @@
 # six DOFs blocked (blockedDOFs='xyzXYZ', still dynamic so its bonds are kept). Every body whose
 # id % torque_every == 0 gets the permanent torque (0, 0, tau). Cundall damping `damping`.
 # dt = dt_factor * PWaveTimeStep(). Only the `steps` steps after `warmup` steps are timed.
-import json
 import math
 import os
 import sys
@@ -21,25 +20,8 @@ import time
 
 from yade import utils  # noqa: F401  (also a global in yade -x)
 
-
-def read_params():
-    path = os.environ.get("CATOMENV_YADE_PARAMS") or (sys.argv[1] if len(sys.argv) > 1 else "")
-    if not path:
-        return {}
-    with open(path) as f:
-        return json.load(f)
-
-
-def write_result(result):
-    path = os.environ.get("CATOMENV_YADE_OUT") or (sys.argv[2] if len(sys.argv) > 2 else "")
-    text = json.dumps(result, indent=1, sort_keys=True)
-    if not path:
-        print(text)
-        return
-    with open(path + ".tmp", "w") as f:
-        f.write(text)
-    os.replace(path + ".tmp", path)
-
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
+from _shared import read_params, write_result  # noqa: E402
 
 P = {
     "nx": 13,

@@ -3,8 +3,8 @@
 # (paper Appendix A.1, Fig. 21; force program of Sec. 4.1 / Fig. 7), compared with Eq. (16).
 #
 # Run:  CATOMENV_YADE_PARAMS=p.json CATOMENV_YADE_OUT=o.json yade -j1 -n -x mi_primitive.py
-# (or `yade -j1 -n -x mi_primitive.py p.json o.json`). Self-contained: system Python inside
-# Yade 2023.02a, no catomenv. SI units.
+# (or `yade -j1 -n -x mi_primitive.py p.json o.json`). System Python inside
+# Yade 2023.02a, no catomenv (read_params / write_result: _shared.py). SI units.
 #
 # Scene (plane z = 0, k = 1; docs/yade-reference.md):
 #   B  fixed column: B0 at (0, 0), B_-j at (0, -2 r j), j = 1..n_below; non-dynamic,
@@ -24,7 +24,6 @@
 # (O.forces.f(C)[1], i.e. the force A exerts on C) is averaged over `avg_steps` steps:
 # lifting force. Then C moves down by `down_step` (same profile, `down_steps` steps),
 # relaxes, averages: yield force at h_i - down_step. The next point starts from there.
-import json
 import math
 import os
 import sys
@@ -32,24 +31,8 @@ import time
 
 from yade import utils  # noqa: F401  (also a global in yade -x)
 
-
-def read_params():
-    path = os.environ.get("CATOMENV_YADE_PARAMS") or (sys.argv[1] if len(sys.argv) > 1 else "")
-    if not path:
-        return {}
-    with open(path) as f:
-        return json.load(f)
-
-
-def write_result(result):
-    path = os.environ.get("CATOMENV_YADE_OUT") or (sys.argv[2] if len(sys.argv) > 2 else "")
-    text = json.dumps(result, indent=1, sort_keys=True)
-    if not path:
-        print(text)
-        return
-    with open(path + ".tmp", "w") as f:
-        f.write(text)
-    os.replace(path + ".tmp", path)
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
+from _shared import read_params, write_result  # noqa: E402
 
 
 def f_I(h, r, tau, mu, eps, k=1.0):

@@ -4,7 +4,8 @@
 # force program of Sec. 4.1 / Fig. 7), compared with Eqs. (6)-(7), (25)-(32).
 #
 # Run:  CATOMENV_YADE_PARAMS=p.json CATOMENV_YADE_OUT=o.json yade -j1 -n -x pump_column.py
-# Self-contained: system Python inside Yade 2023.02a, no catomenv. SI units, z vertical.
+# System Python inside Yade 2023.02a, no catomenv (read_params / write_result: _shared.py).
+# SI units, z vertical.
 #
 # Scene (k = sqrt(3)/2, see docs/yade-reference.md):
 #   walls: left wall L at x = 0, right wall R at x = 4kr = 2 sqrt(3) r; each wall level j
@@ -28,7 +29,6 @@
 # `move_steps` steps), stops, relaxes until unbalancedForce < relax_tol, and its vertical
 # force is averaged over `avg_steps` steps (lifting force). Optionally (do_yield) it then
 # moves down by `down_step`, relaxes and is measured again (yield force).
-import json
 import math
 import os
 import sys
@@ -36,25 +36,8 @@ import time
 
 from yade import utils  # noqa: F401  (also a global in yade -x)
 
-
-def read_params():
-    path = os.environ.get("CATOMENV_YADE_PARAMS") or (sys.argv[1] if len(sys.argv) > 1 else "")
-    if not path:
-        return {}
-    with open(path) as f:
-        return json.load(f)
-
-
-def write_result(result):
-    path = os.environ.get("CATOMENV_YADE_OUT") or (sys.argv[2] if len(sys.argv) > 2 else "")
-    text = json.dumps(result, indent=1, sort_keys=True)
-    if not path:
-        print(text)
-        return
-    with open(path + ".tmp", "w") as f:
-        f.write(text)
-    os.replace(path + ".tmp", path)
-
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
+from _shared import read_params, write_result  # noqa: E402
 
 K = math.sqrt(3.0) / 2.0
 

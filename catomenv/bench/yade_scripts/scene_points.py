@@ -7,7 +7,7 @@
 # relax_tol, and the vertical force on them is averaged over `avg_steps` steps.
 #
 # Run:  CATOMENV_YADE_PARAMS=p.json CATOMENV_YADE_OUT=o.json yade -j1 -n -x scene_points.py
-# Self-contained: system Python inside Yade 2023.02a, no catomenv. SI units, z vertical.
+# System Python inside Yade 2023.02a, no catomenv. SI units, z vertical.
 #
 # Scene keys (one entry per body unless said otherwise): pos (n x 3, m), radius (m),
 # mass (kg), young (Pa), ks_ratio, friction (mu), role (0 fixed, 1 active), material,

@@ -3,7 +3,8 @@
 # (paper Sec. 2.3.1, Fig. 3-4, force program of Sec. 4.1 / Fig. 7), compared with Eq. (1).
 #
 # Run:  CATOMENV_YADE_PARAMS=p.json CATOMENV_YADE_OUT=o.json yade -j1 -n -x square_actuator.py
-# Self-contained: system Python inside Yade 2023.02a, no catomenv. SI units, z vertical.
+# System Python inside Yade 2023.02a, no catomenv (read_params / write_result: _shared.py).
+# SI units, z vertical.
 #
 # Scene (lattice spacing d = 2r, Nx = 1, so 3 x 3 modules wide and Nz + 2 high; see
 # docs/yade-reference.md):
@@ -33,7 +34,6 @@
 # over `move_steps` steps), stops, relaxes until unbalancedForce < relax_tol, and the vertical
 # force on frame E is averaged over `avg_steps` steps (lifting force). Optionally (do_yield)
 # E then moves down by `down_step`, relaxes and is measured again (yield force).
-import json
 import math
 import os
 import sys
@@ -41,25 +41,8 @@ import time
 
 from yade import utils  # noqa: F401  (also a global in yade -x)
 
-
-def read_params():
-    path = os.environ.get("CATOMENV_YADE_PARAMS") or (sys.argv[1] if len(sys.argv) > 1 else "")
-    if not path:
-        return {}
-    with open(path) as f:
-        return json.load(f)
-
-
-def write_result(result):
-    path = os.environ.get("CATOMENV_YADE_OUT") or (sys.argv[2] if len(sys.argv) > 2 else "")
-    text = json.dumps(result, indent=1, sort_keys=True)
-    if not path:
-        print(text)
-        return
-    with open(path + ".tmp", "w") as f:
-        f.write(text)
-    os.replace(path + ".tmp", path)
-
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
+from _shared import read_params, write_result  # noqa: E402
 
 SQRT3 = math.sqrt(3.0)
 
