@@ -227,6 +227,9 @@ def add_arguments(p):
     p.add_argument("--cold", default="first",
                    help="configs whose CLI run also starts from an empty Numba cache: "
                         "'first' (the first config), 'all', 'none' or a comma list")
+    p.add_argument("--reconcile", type=int, default=0, metavar="ROUNDS",
+                   help="also time the M-I per-point figures side by side (bench points, "
+                        "run_program as shipped / fixed, measure_curve), ROUNDS rounds")
     p.add_argument("--out", default="out/bench/configs", help="output directory (bench.json)")
     # fmt: skip
 
@@ -237,6 +240,7 @@ def check_args(args, known: list[str]) -> tuple[list[str], set[str]]:
 
     names = parse_configs(args.configs, known)
     check_int("--yade-points", args.yade_points, 1, 50)
+    check_int("--reconcile", getattr(args, "reconcile", 0), 0, 100)
     check_real("--yade-budget", args.yade_budget, 0.0, 7200.0, lo_open=True, unit="s")
     c = args.cold.strip()
     cold = (set() if c == "none" else set(names) if c == "all"
@@ -443,6 +447,8 @@ def run(args) -> dict:
     for name in names:
         print(f"[bench configs] {name} ...", flush=True)
         results["configs"][name] = bench_config(name, args, name in cold, yade)
+    if getattr(args, "reconcile", 0):
+        results["reconcile_m1"] = reconcile_m1(args.reconcile)
     results["load_end"] = os.getloadavg()
     print(format_tables(results))
     out = Path(args.out)
@@ -450,6 +456,52 @@ def run(args) -> dict:
     (out / "bench.json").write_text(json.dumps(results, indent=1, default=float))
     print(f"wrote {out / 'bench.json'}")
     return results
+
+
+#: the M-I per-point figures reconciled by --reconcile (name -> what it runs)
+RECONCILE = {
+    "bench_points": "catomenv bench points' M-I row (run_ours: 12 + 12 points, back 1e-4 r, "
+                    "final approach 1000 steps, self-checking)",
+    "run_program": "run_program(configs/primitive_m1.yaml) as shipped (25 + 25 points, "
+                   "3000-step final approach, self-checking)",
+    "run_program_fixed": "the same with program.tolerance = 0 (fixed program)",
+    "measure_curve": "measure_curve(configs/primitive_m1.yaml), what `catomenv measure` runs",
+}  # fmt: skip
+
+
+def _reconcile_once(which: str) -> dict:
+    from ..measure import measure_curve
+    from ..measure.quasistatic import run_program
+
+    w0, c0 = time.perf_counter(), time.process_time()
+    if which == "bench_points":
+        from .points import run_ours
+
+        r = run_ours("primitive_m1", 12)
+        forces, steps = r["points"], r["steps_per_point"] * r["points"]
+    elif which == "measure_curve":
+        cols, info = measure_curve(_cfg("primitive_m1"))
+        forces = measured_forces(cols["lifting_steps"], cols.get("yield_steps"))
+        steps = info["steps"]
+    else:
+        over = {"program.tolerance": 0.0} if which == "run_program_fixed" else {}
+        curve = run_program(_cfg("primitive_m1", **over))
+        forces = len(curve.lifting) + sum(1 for p in curve.yielding if p.steps > 0)
+        steps = curve.steps
+    return per_point_block(forces, time.perf_counter() - w0, time.process_time() - c0,
+                           int(round(steps)))  # fmt: skip
+
+
+def reconcile_m1(rounds: int) -> dict:
+    """The M-I per-point figures in one process, alternating, ``rounds`` rounds after one
+    warm-up of each; per variant the per-point blocks of every round."""
+    for k in RECONCILE:
+        _reconcile_once(k)
+    out = {k: {"what": v, "rounds": []} for k, v in RECONCILE.items()}
+    for _ in range(rounds):
+        for k in RECONCILE:
+            out[k]["rounds"].append(_reconcile_once(k))
+    return out
 
 
 def _f(x, fmt="{:.3g}") -> str:
@@ -490,10 +542,11 @@ def format_tables(results: dict) -> str:
             f"{ip['steps_per_point']:8.0f} "
             f"{'self-chk' if r['program']['self_checking'] else 'fixed':>8s} {st}"
         )  # fmt: skip
-    lines.append("")
-    lines.append(f"{'config':24s} {'k':>3s} {'ours ms/pt cpu':>14s} {'steps/pt':>9s} "
-                 f"{'Yade ms/pt cpu':>14s} {'(wall)':>8s} {'no-rec':>8s} {'steps/pt':>9s} "
-                 f"{'x cpu':>7s} {'x no-rec':>8s} {'x steps':>7s} {'max dF':>8s}")  # fmt: skip
+    if any(r.get("yade") for r in rows.values()):
+        lines.append("")
+        lines.append(f"{'config':24s} {'k':>3s} {'ours ms/pt cpu':>14s} {'steps/pt':>9s} "
+                     f"{'Yade ms/pt cpu':>14s} {'(wall)':>8s} {'no-rec':>8s} {'steps/pt':>9s} "
+                     f"{'x cpu':>7s} {'x no-rec':>8s} {'x steps':>7s} {'max dF':>8s}")  # fmt: skip
     for name, r in rows.items():
         y = r.get("yade", {})
         if not y:
@@ -511,6 +564,18 @@ def format_tables(results: dict) -> str:
             f"{_f(ra.get('cpu_per_point_no_reconnect'), '{:8.1f}')} "
             f"{ra['steps_per_point']:7.3f} {_f(y.get('max_rel_force_diff'), '{:8.2e}')}"
         )  # fmt: skip
+    rec = results.get("reconcile_m1")
+    if rec:
+        lines.append("")
+        lines.append(f"{'M-I per point':18s} {'forces':>6s} {'steps/pt':>8s} "
+                     f"{'ms/pt wall (min-max)':>21s} {'ms/pt cpu (min-max)':>20s}  what")
+        for k, v in rec.items():
+            rs = v["rounds"]
+            w = [x["ms_per_point_wall"] for x in rs]
+            c = [x["ms_per_point_cpu"] for x in rs]
+            lines.append(f"{k:18s} {rs[0]['forces']:6d} {rs[0]['steps_per_point']:8.0f} "
+                         f"{min(w):9.2f}-{max(w):<9.2f}   {min(c):8.2f}-{max(c):<9.2f}  "
+                         f"{v['what']}")  # fmt: skip
     lines.append("")
     lines.append(LEGEND)
     return "\n".join(lines)

@@ -61,6 +61,9 @@ def test_config_option_validation_names_the_option():
     for bad in (0, 51):
         with pytest.raises(ConfigError, match="--yade-points"):
             bc.check_args(_args(yade_points=bad), known)
+    for bad in (-1, 101):
+        with pytest.raises(ConfigError, match="--reconcile"):
+            bc.check_args(_args(reconcile=bad), known)
     for bad in (0.0, -1.0, math.nan):
         with pytest.raises(ConfigError, match="--yade-budget"):
             bc.check_args(_args(yade_budget=bad), known)
@@ -187,7 +190,12 @@ def test_bench_row_schema_and_table(monkeypatch, tmp_path):
         5500.0 / fx["first_n"]["steps_per_point"])
     text = bc.format_tables({"configs": {"primitive_m5": row}})
     assert "primitive_m5" in text and "what each figure counts" in text
-    assert "self-chk" in text
+    assert "self-chk" in text and "x cpu" in text
+    rec = {k: {"what": v, "rounds": [bc.per_point_block(50, 0.2, 0.1, 253000)] * 2}
+           for k, v in bc.RECONCILE.items()}  # fmt: skip
+    text = bc.format_tables({"configs": {"primitive_m5": row}, "reconcile_m1": rec})
+    assert "M-I per point" in text and all(k in text for k in bc.RECONCILE)
+    assert "5060" in text  # 253000 steps / 50 forces
     json.dumps(row, default=float)
 
 
