@@ -61,6 +61,9 @@ def test_config_option_validation_names_the_option():
     for bad in (0, 51):
         with pytest.raises(ConfigError, match="--yade-points"):
             bc.check_args(_args(yade_points=bad), known)
+    for bad in (0, 21):
+        with pytest.raises(ConfigError, match="--repeat"):
+            bc.check_args(_args(repeat=bad), known)
     for bad in (-1, 101):
         with pytest.raises(ConfigError, match="--reconcile"):
             bc.check_args(_args(reconcile=bad), known)
@@ -174,7 +177,8 @@ def test_bench_row_schema_and_table(monkeypatch, tmp_path):
     """One real config through the bench (in-process and fixed runs, no CLI); Yade replaced
     by a stub: the row has every key, the accounting adds up, the tables print."""
     monkeypatch.setattr(bc, "run_yade_on", _fake_yade)
-    row = bc.bench_config("primitive_m5", _args(no_cli=True, yade_points=2), False, True)
+    row = bc.bench_config("primitive_m5", _args(no_cli=True, yade_points=2, repeat=2), False,
+                          True)  # fmt: skip
     for k, t in bc.SCHEMA.items():
         assert isinstance(row[k], t), k
     ip = row["in_process"]
@@ -186,6 +190,7 @@ def test_bench_row_schema_and_table(monkeypatch, tmp_path):
     assert row["program"]["self_checking"] and row["program"]["tolerance"] == 0.01
     fx = row["ours_fixed"]
     assert fx["forces"] == 2 and len(fx["points"]) == 2 and fx["first_n"]["forces"] == 2
+    assert len(fx["repeat_cpu_s"]) == 2 and fx["cpu_s"] == min(fx["repeat_cpu_s"])
     assert row["ratios"]["steps_per_point"] == pytest.approx(
         5500.0 / fx["first_n"]["steps_per_point"])
     text = bc.format_tables({"configs": {"primitive_m5": row}})
