@@ -35,7 +35,8 @@ measurements, in this order:
    Yade / ours over the same points. Where the Yade program differs: no deactivation
    (the points compared end before our first one), no wedged test, no self-checking.
 
-Writes ``<out>/bench.json`` (:data:`SCHEMA` lists the keys) and prints two tables.
+Writes ``<out>/bench.json`` (:data:`SCHEMA` lists the keys) and ``<out>/bench.md`` (the
+README's table, :func:`markdown_table`) and prints two tables.
 """
 
 from __future__ import annotations
@@ -462,7 +463,8 @@ def run(args) -> dict:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "bench.json").write_text(json.dumps(results, indent=1, default=float))
-    print(f"wrote {out / 'bench.json'}")
+    (out / "bench.md").write_text(markdown_table(results))
+    print(f"wrote {out / 'bench.json'} and {out / 'bench.md'}")
     return results
 
 
@@ -588,3 +590,48 @@ def format_tables(results: dict) -> str:
     lines.append("")
     lines.append(LEGEND)
     return "\n".join(lines)
+
+
+def _ms(x: float) -> str:
+    return f"{x:.0f}" if x >= 100 else f"{x:.3g}"
+
+
+def _not_converged(statuses: dict) -> str:
+    bad = {}
+    for k, v in statuses.items():
+        st = k.split("_", 1)[1]
+        if st not in ("converged", "refined"):
+            bad[st] = bad.get(st, 0) + v
+    return ", ".join(f"{v} {k}" for k, v in sorted(bad.items())) or "0"
+
+
+def markdown_table(results: dict) -> str:
+    """The README's "per point, as a user runs it" table (Markdown) of a bench run."""
+    head = ("| config | bodies | forces | `catomenv measure`, s wall (CPU) | in-process ms "
+            "per point, wall (CPU) | DEM steps per point | points not converged | first k "
+            "forces, fixed program: CPU ms per point, ours / Yade | Yade / ours, CPU (without "
+            "Yade's Python index rule) | Yade / ours, DEM steps |")  # fmt: skip
+    lines = [head, "|" + "---|" * 10]
+    for name, r in results["configs"].items():
+        ip, cli = r["in_process"], r.get("cli", {})
+        w, c = cli.get("warm", {}), cli.get("cold")
+        cl = f"{_f(w.get('wall_s'), '{:.1f}')} ({_f(w.get('cpu_s'), '{:.1f}')})"
+        if c:
+            cl += f"; cold cache {c['wall_s']:.0f} ({c['cpu_s']:.0f})"
+        y = r.get("yade") or {}
+        if y and "skipped" not in y:
+            o, ys, ra = r["ours_fixed"]["first_n"], y["with_settle"], r["ratios"]
+            yk = (f"k = {y['compared_points']}: {_ms(o['ms_per_point_cpu'])} / "
+                  f"{_ms(ys['ms_per_point_cpu'])}")  # fmt: skip
+            yr = (f"{ra['cpu_per_point']:.0f}× "
+                  f"({_f(ra.get('cpu_per_point_no_reconnect'), '{:.0f}')}×)")  # fmt: skip
+            ysteps = f"{ra['steps_per_point']:.3f}"
+        else:
+            yk, yr, ysteps = (y.get("skipped", "not run"), "–", "–")
+        lines.append(
+            f"| {name} | {r['n_bodies']} | {ip['forces']} | {cl} | "
+            f"{_ms(ip['ms_per_point_wall'])} ({_ms(ip['ms_per_point_cpu'])}) | "
+            f"{ip['steps_per_point']:.0f} | {_not_converged(ip.get('statuses', {}))} | "
+            f"{yk} | {yr} | {ysteps} |"
+        )
+    return "\n".join(lines) + "\n"

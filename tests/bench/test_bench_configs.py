@@ -202,6 +202,9 @@ def test_bench_row_schema_and_table(monkeypatch, tmp_path):
     assert "M-I per point" in text and all(k in text for k in bc.RECONCILE)
     assert "5060" in text  # 253000 steps / 50 forces
     json.dumps(row, default=float)
+    md = bc.markdown_table({"configs": {"primitive_m5": row}}).splitlines()
+    assert len(md) == 3 and md[2].startswith("| primitive_m5 | 11 | 8 |")
+    assert md[2].count("|") == md[0].count("|") == 11 and "k = 2:" in md[2]
 
 
 def test_cli_run_reports_wall_cpu_and_the_clis_own_count():
