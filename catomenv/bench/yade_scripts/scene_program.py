@@ -20,8 +20,8 @@
 # their rolling line (Sec. 3.1.1; the bench compares only increments before the first one),
 # the yield program's wedged test (an energy ratio; the force is reported) and the
 # self-checking program's diagnostics and refinement (catomenv.measure.adaptive).
-# The index rule (Sec. 3.3) runs in Python (a PyRunner after each `reconnect_every`-th
-# step, as scene_points.py); its CPU time is reported apart (`reconnect_cpu_s`).
+# The index rule (Sec. 3.3) runs in Python after each `reconnect_every`-th step, as in
+# scene_points.py; its CPU time is reported apart (`reconnect_cpu_s`).
 # Points stop early once the process CPU time exceeds `cpu_budget_s` (at least one point
 # unless a point passes twice the budget: it is abandoned, `aborted_point`).
 #
@@ -65,20 +65,24 @@ def reconnect():
     REC_CPU[0] += time.process_time() - t
 
 
-runner = PyRunner(iterPeriod=int(P["reconnect_every"]), command="reconnect()")
-ig2, bo1, lift = SC.engines(P["damping"], P["detection_factor"], extra=[runner])
+ig2, bo1, lift = SC.engines(P["damping"], P["detection_factor"])
 O.dt = float(P["dt"]) if P["dt"] else 0.3 * utils.PWaveTimeStep()
 SC.first_step(ig2, bo1)
 DT = O.dt
 CE = int(P["check_every"])
+REC = int(P["reconnect_every"])
 STATE = {"dH": 0.0}
 
 
 def run(n):
     # O.step() runs the step in this thread; O.run(n, True) hands it to Yade's loop thread and
-    # O.wait() polls it, which costs tens of ms of wall time per call at these short runs
+    # O.wait() polls it, which costs tens of ms of wall time per call at these short runs.
+    # The index rule is called here, not from a PyRunner (which re-parses its command string
+    # every step: ~2x the CPU time of a 7-body step)
     for _ in range(int(n)):
         O.step()
+        if O.iter % REC == 0:
+            reconnect()
 
 
 def move(dz, n_steps=None):
