@@ -16,7 +16,8 @@ measurements, in this order:
    yield points that were measured; the yield point the program skips at dH ~ 0 of a
    square is not one). DEM steps per point likewise (all DEM steps, settling included).
 2. ``cli``: the README's command ``catomenv measure configs/<name>.yaml --out DIR`` as a
-   subprocess, wall time and CPU time (getrusage of the child) from start to exit: Python
+   subprocess (``python -m catomenv.cli measure ...``, the entry point's own function),
+   wall time and CPU time (getrusage of the child) from start to exit: Python
    and package start-up, Numba cache loading (``warm``: the cache this process just
    filled; ``cold``: an empty ``NUMBA_CACHE_DIR``, i.e. compilation, for ``--cold``
    configs), the run, CSV + PNG. Its ``summary.json`` gives ``ms_per_point`` as the CLI
@@ -234,8 +235,8 @@ def add_arguments(p):
     p.add_argument("--reconcile", type=int, default=0, metavar="ROUNDS",
                    help="also time the M-I per-point figures side by side (bench points, "
                         "run_program as shipped / fixed, measure_curve), ROUNDS rounds")
-    p.add_argument("--out", default="out/bench/configs", help="output directory (bench.json)")
-    # fmt: skip
+    p.add_argument("--out", default="out/bench/configs",
+                   help="output directory (bench.json, bench.md)")
 
 
 def check_args(args, known: list[str]) -> tuple[list[str], set[str]]:
