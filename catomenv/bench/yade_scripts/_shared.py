@@ -7,6 +7,7 @@
 #
 # * read_params / write_result: the JSON files named by $CATOMENV_YADE_PARAMS and
 #   $CATOMENV_YADE_OUT (catomenv.bench._yade.run_yade_script);
+# * set_bond: bond or break one interaction (the index rule's primitive);
 # * CatomenvScene: a catomenv Scene exported by catomenv.bench._yade.scene_params built in
 #   Yade -- bodies, CohFrictMat materials, strong / weak bonds, the index rule of Sec. 3.3,
 #   torques, the measured wall (see scene_points.py for the scene keys).
@@ -45,6 +46,18 @@ def yade_version():
     import yade.config
 
     return yade.config.version
+
+
+def set_bond(i, want):
+    """Bond (initCohesion, the law re-creates the cohesion) or break interaction ``i``
+    (cohesionBroken, adhesions 0) so that it is bonded iff ``want``."""
+    ph = i.phys
+    if want and ph.cohesionBroken and not ph.initCohesion:
+        ph.initCohesion = True
+    elif not want and not ph.cohesionBroken:
+        ph.cohesionBroken = True
+        ph.normalAdhesion = 0.0
+        ph.shearAdhesion = 0.0
 
 
 BLOCK = "xyzXYZ"
@@ -140,15 +153,7 @@ class CatomenvScene:
         to = tops.get(o) if role[o] == 1 else None
         return self.can_attach(a, o, ta) and self.can_attach(o, a, to)
 
-    @staticmethod
-    def set_bond(i, want):
-        ph = i.phys
-        if want and ph.cohesionBroken and not ph.initCohesion:
-            ph.initCohesion = True
-        elif not want and not ph.cohesionBroken:
-            ph.cohesionBroken = True
-            ph.normalAdhesion = 0.0
-            ph.shearAdhesion = 0.0
+    set_bond = staticmethod(set_bond)
 
     def reconnect(self):
         """Apply the index rule to every contact of an active module."""

@@ -37,7 +37,7 @@ import time
 from yade import utils  # noqa: F401  (also a global in yade -x)
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
-from _shared import read_params, write_result  # noqa: E402
+from _shared import read_params, set_bond, write_result  # noqa: E402
 
 K = math.sqrt(3.0) / 2.0
 
@@ -217,14 +217,7 @@ def reconnect():
         topi = max(index.get(o, 0) for _, o in others)
         own = wall_ids[side_of[a]]
         for i, o in others:
-            want = o in own and index[o] == topi
-            ph = i.phys
-            if want and ph.cohesionBroken and not ph.initCohesion:
-                ph.initCohesion = True
-            elif not want and not ph.cohesionBroken:
-                ph.cohesionBroken = True
-                ph.normalAdhesion = 0.0
-                ph.shearAdhesion = 0.0
+            set_bond(i, o in own and index[o] == topi)
 
 
 fac = P["detection_factor"]

@@ -42,7 +42,7 @@ import time
 from yade import utils  # noqa: F401  (also a global in yade -x)
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
-from _shared import read_params, write_result  # noqa: E402
+from _shared import read_params, set_bond, write_result  # noqa: E402
 
 SQRT3 = math.sqrt(3.0)
 
@@ -190,14 +190,7 @@ def reconnect():
         others = [(i, i.id2 if i.id1 == a else i.id1) for i in inter]
         top = max(index.get(o, 0) for _, o in others)
         for i, o in others:
-            want = o in center and index[o] == top
-            ph = i.phys
-            if want and ph.cohesionBroken and not ph.initCohesion:
-                ph.initCohesion = True
-            elif not want and not ph.cohesionBroken:
-                ph.cohesionBroken = True
-                ph.normalAdhesion = 0.0
-                ph.shearAdhesion = 0.0
+            set_bond(i, o in center and index[o] == top)
 
 
 fac = P["detection_factor"]
