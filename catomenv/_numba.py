@@ -40,6 +40,9 @@ KERNEL_SOURCES = (
     "envs/spec.py",
     "envs/step.py",
     "envs/batched.py",
+    "envs/_rule_force.py",
+    "fidelity/_module_state.py",
+    "fidelity/_torque_work.py",
     "measure/_deactivation.py",
     # the layout constants measure/_deactivation.py compiles in
     "physics/layout.py",

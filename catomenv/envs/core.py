@@ -10,6 +10,7 @@ appended to each env's docstring.
 from __future__ import annotations
 
 import importlib
+import math
 
 import gymnasium as gym
 import numpy as np
@@ -273,7 +274,8 @@ class InterfaceStep:
     A DEM :class:`~catomenv.errors.InstabilityError` inside the backend's step ends the
     episode (``Outcome.failed``: terminated, reward 0, :attr:`failure` holds the error); the
     backend is valid again after the next reset. The rigid model's force of the paper's rule
-    at the new elongation (:func:`catomenv.envs.reference.rule_force`) is the jam reference
+    at the new elongation (:func:`catomenv.envs.reference.rule_force`, through its scalar
+    kernels :class:`catomenv.envs._rule_force.RuleForce`) is the jam reference
     of the DEM fidelities; the analytic fidelity is its own reference (no jam) and reports
     its own wedging.
     """
@@ -292,24 +294,45 @@ class InterfaceStep:
         self._one = np.ones(1, dtype=np.bool_)
         self._ctl = (np.zeros((1, n)), np.zeros((1, n), dtype=np.int8))
         self._rigid = backend.fidelity == "analytic"
+        self._rule = None  # the jam reference (envs/_rule_force.py), made on first use
+        self._bound = {}
         #: the InstabilityError that ended the last episode, or None
         self.failure: InstabilityError | None = None
 
+    def __getstate__(self) -> dict:
+        # bound entry points do not pickle (async vector envs): bind again on use
+        return {**self.__dict__, "_bound": {}}
+
+    def _call(self, fn, *args) -> None:
+        """``fn(*args)`` through its entry point bound on first use
+        (:func:`catomenv._numba.bind`: the NamedTuples of the env step are typed once, not
+        on every call); the arguments are this object's own arrays, of fixed types."""
+        f = self._bound.get(fn)
+        if f is None:
+            from .._numba import bind
+
+            f = self._bound[fn] = bind(fn, *args)
+        f(*args)
+
     def _observe_state(self) -> None:
-        ms = self.backend.module_state()
+        b = self.backend
+        # the DEM backends' own (uncopied) module state; every other backend's public one
+        ms = b._module_state() if hasattr(b, "_module_state") else b.module_state()
         for key, dst in zip(self.view._fields, self.view):
             dst[0] = ms[key]
-        self.H[0] = self.backend.elongation
+        self.H[0] = b.elongation
 
     def _reference(self) -> None:
         out, b = self.out, self.backend
         if self._rigid:
             out.ref[0], out.wedged[0] = np.nan, getattr(b, "wedged", False)
             return
-        from .reference import rule_force
+        if self._rule is None:
+            from ._rule_force import RuleForce
 
-        ref = float(rule_force(b.scene_name, b.scene_params, out.H[0])[0])
-        out.ref[0], out.wedged[0] = ref, not np.isfinite(ref)
+            self._rule = RuleForce(b.scene_name, b.scene_params)
+        ref = self._rule(out.H[0])
+        out.ref[0], out.wedged[0] = ref, not math.isfinite(ref)
 
     def reset(self, mask, elongations, seed: int | None = None) -> None:
         from .step import observe_copies
@@ -317,7 +340,7 @@ class InterfaceStep:
         self.failure = None
         self.backend.reset(seed=seed, elongation=float(elongations[0]))
         self._observe_state()
-        observe_copies(self._one, self.H, self.view, self.ep, self.cnt, self.obs)
+        self._call(observe_copies, self._one, self.H, self.view, self.ep, self.cnt, self.obs)
 
     def _advance(self) -> tuple[float, bool]:
         """The backend's step under the current controls: (wall force N, moved)."""
@@ -333,7 +356,10 @@ class InterfaceStep:
 
         b, o, out = self.backend, self.opts, self.out
         torque, mode = self._ctl
-        decode_batch(actions, self.ep.tau, torque, mode)
+        if actions.dtype == np.float64 and actions.flags.c_contiguous:
+            self._call(decode_batch, actions, self.ep.tau, torque, mode)
+        else:
+            decode_batch(actions, self.ep.tau, torque, mode)
         try:
             b.set_controls(torque[0], mode[0])
             w0, H0 = b.torque_work(), b.elongation
@@ -342,14 +368,16 @@ class InterfaceStep:
             self.failure = exc
             out.force[0], out.work[0], out.moved[0], out.dH[0] = 0.0, 0.0, False, 0.0
             out.failed[0] = True
-            finish_copies(self._one, out, self.view, self.ep, self.cnt, self.res, self.obs)
+            self._call(finish_copies, self._one, out, self.view, self.ep, self.cnt, self.res,
+                       self.obs)  # fmt: skip
             return
         out.failed[0] = False
         out.force[0], out.work[0], out.moved[0] = F, b.torque_work() - w0, moved
         out.dH[0] = max(b.elongation - H0, 0.0) if o.time_mode == "dynamic" else o.dH
         self._observe_state()
         self._reference()
-        finish_copies(self._one, out, self.view, self.ep, self.cnt, self.res, self.obs)
+        self._call(finish_copies, self._one, out, self.view, self.ep, self.cnt, self.res,
+                   self.obs)  # fmt: skip
 
     def module_info(self) -> dict[str, np.ndarray]:
         """Per-module state of the last step (copy 0): :data:`.spec.MODULE_INFO`."""

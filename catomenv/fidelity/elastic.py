@@ -112,16 +112,14 @@ import numpy as np
 
 from ..defaults import APPROACH_KEYS, BACKEND_SCENE, DEM_KWARGS, DIAGNOSTICS, STRONG_TO_WEAK
 from ..errors import ConfigError
-from ..physics import FIXED, NO_BOND, WEAK
+from ..physics import WEAK
 from ..validation import check_int, check_real
 from .base import (
     RECONNECT_INDEX_RULE,
     RECONNECT_RELEASE,
-    STATUS_DEACTIVATED,
     STATUS_ENGAGED,
     STATUS_IDLE,
     STATUS_RELEASED,
-    STATUS_STUCK,
     ActuatorBackend,
 )
 
@@ -270,6 +268,18 @@ class ElasticBackend(ActuatorBackend):
         self._next_up = np.append(sc.active_ids[1:], -1).astype(np.int64)
         self._upper_mask = np.zeros(b.n, dtype=bool)
         self._upper_mask[sc.upper_ids] = True
+        # the arguments of the module-state kernel that depend only on the scene, and its
+        # scratch (fidelity/_module_state.py)
+        c64 = np.ascontiguousarray
+        self._ms_scene = (b.index, b.role, b.material, self.driver._act_of,
+                          c64(sc.active_ids, dtype=np.int64), c64(sc.roll_radial, dtype=float),
+                          c64(sc.rolling_direction, dtype=float), c64(self._weak_mat),
+                          bool(self._pump), self._next_up, self._upper_mask,
+                          c64(self._index0, dtype=np.int64))  # fmt: skip
+        self._ms_scratch = (np.zeros((n, 3)), np.zeros(n), np.zeros(n, dtype=np.int64),
+                            np.zeros(n, dtype=np.bool_))  # fmt: skip
+        self._axis = c64(sc.torque_axis, dtype=float)
+        self._work_rows = np.zeros(n)
 
     def _episode(self) -> None:
         if self._state_of is not self.driver:
@@ -290,9 +300,14 @@ class ElasticBackend(ActuatorBackend):
         m = np.asarray(reconnect).reshape(-1)
         if t.shape != (n,) or m.shape != (n,):
             raise ConfigError(f"torque and reconnect must have shape ({n},)")
-        if not np.all(np.isfinite(t)):
+        if not np.isfinite(t).all():
             raise ConfigError("torque must be finite (N m)")
-        if not np.all(np.isin(m, (0, 1, 2))):
+        # integer codes: a range test (np.isin costs ~10 us); anything else as np.isin
+        if m.dtype.kind in "iu":
+            ok = m.min() >= 0 and m.max() <= 2
+        else:
+            ok = np.isin(m, (0, 1, 2)).all()
+        if not ok:
             raise ConfigError("reconnect must be RECONNECT_INDEX_RULE/HOLD/RELEASE (0, 1, 2)")
         self._torque = t.copy()
         self._mode = m.astype(np.int8)
@@ -300,27 +315,32 @@ class ElasticBackend(ActuatorBackend):
 
     def _apply_controls(self) -> None:
         d, sc = self.driver, self.scene
-        st = self.module_state()["status"]
+        st = self._module_state()["status"]
         m = np.where(d.released, RECONNECT_RELEASE, self._mode).astype(np.int8)
         free = (m == RECONNECT_RELEASE) | (st == STATUS_RELEASED)
         t = np.where(free, 0.0, self._torque)
-        d.sim.set_torque(sc.active_ids, t[:, None] * sc.torque_axis)
+        # direct writes (Simulation.set_torque's checks hold: the scene's ids, finite torque)
+        d.sim.bodies.torque[sc.active_ids] = t[:, None] * sc.torque_axis
         d.sim.bodies.reconnect[sc.active_ids] = m
-        self._cache = None
+        # the module state does not read the controls: it stays valid
 
     # ------------------------------------------------------------------ time
     def _advance(self, fn):
         """Run ``fn()`` (driver stepping), charge the torque work, return its result."""
+        from ._torque_work import driven_work
+
         self._episode()
-        st = self.module_state()["status"]
+        st = self._module_state()["status"]
         b = self.driver.sim.bodies
         ids = self.scene.active_ids
-        q0 = b.quat[ids].copy()
-        tq = np.linalg.norm(b.torque[ids], axis=1)
+        q0 = b.quat[ids]
+        t0 = b.torque[ids]
         out = fn()
-        dphi = twist_angles(q0, b.quat[ids], self.scene.torque_axis)
-        driven = (st == STATUS_ENGAGED) | (st == STATUS_IDLE)
-        self._work += float(np.sum(np.where(driven, tq * np.abs(dphi), 0.0)))
+        # |tau_i| |dphi_i| of the modules driven during the step (twist_angles, one kernel)
+        work = self._work_rows
+        driven_work(q0, b.quat, ids, self._axis, t0,
+                    (st == STATUS_ENGAGED) | (st == STATUS_IDLE), work)  # fmt: skip
+        self._work += float(np.sum(work))
         self._cache = None
         return out
 
@@ -393,26 +413,15 @@ class ElasticBackend(ActuatorBackend):
         """Advance n_steps DEM steps with the wall at wall_velocity (m/s); mean wall force (N).
 
         :meth:`QuasiStaticDriver.move` of ``v k dt`` in exactly ``k`` steps per chunk of
-        ``approach.check_every`` steps; the force is sampled after every chunk.
+        ``approach.check_every`` steps; the force is sampled after every chunk
+        (:meth:`QuasiStaticDriver.move_sampled`).
         """
         n = check_int("n_steps", n_steps, 1, 10**8)
         v = check_real("wall_velocity", wall_velocity, -10.0, 10.0, unit="m/s")
         d = self.driver
 
         def run():
-            every = max(1, min(n, d.approach.check_every))
-            total, k, done = 0.0, 0, 0
-            while done < n:
-                s = min(every, n - done)
-                if v != 0.0:
-                    d.move(v * s * d.sim.dt, n_steps=s)
-                else:
-                    d.sim.step(s)
-                    d.steps += s
-                    d.check_deactivation()
-                done += s
-                total += d.wall_force()
-                k += 1
+            total, k = d.move_sampled(v, n, max(1, min(n, d.approach.check_every)))
             self._break_overloaded()
             return total / k
 
@@ -430,63 +439,35 @@ class ElasticBackend(ActuatorBackend):
     # ------------------------------------------------------------------ observations
     def module_state(self) -> dict[str, np.ndarray]:
         """phase (rad), attachment (-), contact_force (N), status, working (module docstring)."""
+        return {k: v.copy() for k, v in self._module_state().items()}
+
+    def _module_state(self) -> dict[str, np.ndarray]:
+        """:meth:`module_state` without the copies (the backend's own reads): computed once
+        per state (keyed by the DEM step count; breaking bonds and resets clear it), by one
+        kernel call on the contact rows (:func:`._module_state.module_state_rows`, the same
+        numbers as the NumPy version it replaced, tested). The arrays are fresh per state:
+        callers may keep them, never write them."""
         self._episode()
         sim = self.driver.sim
         key = sim.n_steps
         if self._cache is not None and self._cache[0] == key:
-            return {k: v.copy() for k, v in self._cache[1].items()}
-        d, b = self.driver, sim.bodies
+            return self._cache[1]
+        from ._module_state import module_state_rows
+
         n = self.n_active
-        c = sim.contacts()
-        alpha, _ = d.rolling_angles(c)
-        ka, kb = d._act_of[c["i"]], d._act_of[c["j"]]
-        wk = c["kind"] == WEAK
-        partner_idx = np.full(n, np.iinfo(np.int64).min)
-        for k_, o_ in ((ka, c["j"]), (kb, c["i"])):
-            s = wk & (k_ >= 0)
-            np.maximum.at(partner_idx, k_[s], b.index[o_[s]])
-        has = partner_idx > np.iinfo(np.int64).min
-        att = np.where(has, partner_idx - self._index0, -1)
-        fn = np.maximum(c["fn"], 0.0)
-        # friction mobilisation |Fs| / (mu Fn) of every contact (1: the Coulomb limit)
-        fs = np.sqrt(np.einsum("ij,ij->i", c["fs"], c["fs"]))
-        limit = self.mu * fn
-        slides = fs >= (1.0 - SLIDING_TOL) * limit
-        force = np.zeros(n)
-        sliding = np.zeros(n, dtype=bool)
-        stuck = np.zeros(n, dtype=bool)
-        nb = c["kind"] == NO_BOND
-        for k_, o_ in ((ka, c["j"]), (kb, c["i"])):
-            s = nb & (k_ >= 0)
-            k, o = k_[s], o_[s]
-            fixed = b.role[o] == FIXED
-            cohere = self._weak_mat[k, b.material[o]]
-            if self._pump:
-                pushed = np.where(k == n - 1, self._upper_mask[o], o == self._next_up[k])
-            else:
-                pushed = fixed & ~cohere
-            np.add.at(force, k[pushed], fn[s][pushed])
-            loaded = pushed & (fn[s] > 0.0)
-            sliding[k[loaded & slides[s]]] = True
-            # the index rule would reconnect to it: a cohering fixed module, higher index
-            blocked = fixed & cohere & (b.index[o] > partner_idx[k]) & (fn[s] > 0.0)
-            stuck[k[blocked & has[k]]] = True
-        status = np.full(n, STATUS_ENGAGED, dtype=np.int8)
-        status[force <= 0.0] = STATUS_IDLE
-        status[stuck] = STATUS_STUCK
-        status[~has] = STATUS_RELEASED
-        status[d.released] = STATUS_DEACTIVATED
-        phase = np.where(has, np.nan_to_num(alpha, nan=0.0), 0.0)
-        out = {
-            "phase": phase,
-            "attachment": att.astype(np.int64),
-            "contact_force": force,
-            "status": status,
-            "working": status == STATUS_ENGAGED,
-            "sliding": sliding & (force > 0.0),
-        }
+        out = {"phase": np.empty(n), "attachment": np.empty(n, dtype=np.int64),
+               "contact_force": np.empty(n), "status": np.empty(n, dtype=np.int8),
+               "working": np.empty(n, dtype=np.bool_),
+               "sliding": np.empty(n, dtype=np.bool_)}  # fmt: skip
+        sim._coerce_writable()
+        C = sim._C
+        module_state_rows(C.n, C.ids, C.meta, C.state, sim.bodies.pos, *self._ms_scene,
+                          self.driver.released, float(self.mu), 1.0 - SLIDING_TOL,
+                          *self._ms_scratch, out["phase"], out["attachment"],
+                          out["contact_force"], out["status"], out["sliding"],
+                          out["working"])  # fmt: skip
         self._cache = (key, out)
-        return {k: v.copy() for k, v in out.items()}
+        return out
 
     def torque_work(self) -> float:
         """Energy drawn by the torques since reset (J): sum |tau_i| |dphi_i| over engaged steps."""

@@ -474,10 +474,7 @@ class QuasiStaticDriver:
             self.sim.set_velocity(self._wall, (0.0, 0.0, vz))
             self._wall_checked = True
             return
-        v = self.sim.bodies.vel
-        v[self._wall, 0] = 0.0
-        v[self._wall, 1] = 0.0
-        v[self._wall, 2] = vz
+        self.sim.bodies.vel[self._wall] = (0.0, 0.0, vz)
 
     def move(self, dz: float, n_steps: int | None = None) -> int:
         """Move the wall by dz (m) at ``approach.speed`` (or in exactly n_steps), then stop."""
@@ -496,6 +493,49 @@ class QuasiStaticDriver:
         self.dH += dz
         self.steps += n
         return n
+
+    def move_sampled(self, v: float, n: int, every: int) -> tuple[float, int]:
+        """The wall at ``v`` (m/s) for ``n`` steps in chunks of ``every`` steps, its force
+        sampled after each: (sum of the samples, N, and their number).
+
+        The same numbers as ``move(v s dt, n_steps=s)`` for each chunk of ``s`` steps
+        followed by :meth:`wall_force` (``v = 0``: ``s`` steps at rest, then the
+        deactivation check), without stopping the wall between two moving chunks (no step
+        sees that stop); the wall is at rest afterwards. The dynamic time mode of the DEM
+        fidelities (:meth:`catomenv.fidelity.elastic.ElasticBackend.dynamic_steps`).
+        """
+        dt = self.sim.dt
+        every = max(1, int(every))
+        total, k, done = 0.0, 0, 0
+        moving = False
+        while done < n:
+            s = min(every, n - done)
+            if v != 0.0:
+                dz = v * s * dt
+                if dz != 0.0:  # as move(): nothing at all for dz = 0
+                    self._set_wall_velocity(dz / (s * dt))
+                    moving = True
+                    left = s
+                    while left > 0:
+                        kk = min(left, self.approach.check_every)
+                        self.sim.step(kk)
+                        left -= kk
+                        self.check_deactivation()
+                    self.dH += dz
+                    self.steps += s
+                elif moving:
+                    self._set_wall_velocity(0.0)
+                    moving = False
+            else:
+                self.sim.step(s)
+                self.steps += s
+                self.check_deactivation()
+            done += s
+            total += self.wall_force()
+            k += 1
+        if moving:
+            self._set_wall_velocity(0.0)
+        return total, k
 
     def creep_move(self, dz: float, n_steps: int) -> int:
         """Final approach: move the wall by dz (m) in exactly n_steps steps, then stop.

@@ -15,7 +15,10 @@ import math
 from numba import njit
 
 from ._jit import EXACT
-from .layout import F_LIVE, M_FLAGS, ST_FN, ST_FS, ST_N
+from .layout import F_LIVE, ID_CLS, M_FLAGS, M_KIND, PT_MU, ST_FN, ST_FS, ST_N
+from .state import STRONG, WEAK
+
+_WEAK, _STRONG = int(WEAK), int(STRONG)
 
 
 @njit(**EXACT)
@@ -75,5 +78,35 @@ def any_within(pos, a_ids, b_ids, skip, d):
         y = pos[i, 1] - pos[j, 1]
         z = pos[i, 2] - pos[j, 2]
         if x * x + y * y + z * z < d2:
+            return True
+    return False
+
+
+@njit(**EXACT)
+def bond_may_break(C, values, weak, strong, rtol):
+    """True if some live bond may be loaded beyond its strength (N): WEAK bonds ``weak``,
+    STRONG ones ``strong`` (inf: never), in tension (-Fn > S) or shear (|Fs| > S + mu Fn,
+    mu of the pair class) -- the criteria of :meth:`Simulation.break_overloaded_bonds`,
+    the shear one with |Fs| enlarged by the relative ``rtol`` (its sum of squares may round
+    differently from NumPy's): False means no bond breaks there."""
+    for k in range(C.n):
+        if (C.meta[k, M_FLAGS] & F_LIVE) == 0:
+            continue
+        kind = C.meta[k, M_KIND]
+        if kind == _WEAK:
+            S = weak
+        elif kind == _STRONG:
+            S = strong
+        else:
+            continue
+        if not S < math.inf:
+            continue
+        st = C.state
+        fn = st[k, ST_FN]
+        if -fn > S:
+            return True
+        x, y, z = st[k, ST_FS], st[k, ST_FS + 1], st[k, ST_FS + 2]
+        limit = S + fn * values[C.ids[k, ID_CLS], PT_MU]
+        if math.sqrt(x * x + y * y + z * z) * (1.0 + rtol) >= limit:
             return True
     return False

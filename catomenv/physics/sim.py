@@ -55,7 +55,7 @@ from .layout import (
     ST_N,
     ST_UN,
 )
-from .observe import group_reaction_z, unbalanced_ratio
+from .observe import bond_may_break, group_reaction_z, unbalanced_ratio
 from .params import DEMParams, critical_dt, rotational_dt
 from .state import NO_BOND, STRONG, WEAK, Bodies, MaterialTable
 from .step import bind, bound_run_steps, initial_bonds
@@ -529,6 +529,9 @@ class Simulation:
 
         self._coerce_writable()
         C, v = self._C, self._P.values
+        # a kernel pass first: in the usual case (nothing overloaded) no NumPy pass at all
+        if not self._call(bond_may_break, C, v, float(weak), float(strong), 1e-12):
+            return np.zeros((0, 2), dtype=np.int64)
         k = self._live()
         kind = C.meta[k, M_KIND]
         S = np.where(kind == WEAK, float(weak), np.where(kind == STRONG, float(strong), np.inf))
