@@ -20,13 +20,13 @@ from numba import njit, prange
 
 from .._numba import INLINE, KERNEL, bind, invalidate_stale_kernels
 from ..fidelity.analytic_backend import increment, phase, scratch_row
-from ..fidelity.base import STATUS_ENGAGED, STATUS_IDLE
 from .spec import TASK_LIFT, n_obs
 from .step import (
     count_status,
     decode_actions,
     end_step,
     env_params,
+    module_info,
     new_counters,
     new_result,
     write_global_obs,
@@ -129,6 +129,7 @@ class AnalyticEnvBatch:
         self._kernel = step_parallel if b.n_chunks > 1 else step_serial
         self._bound = {}
         self._reset_bound = None
+        self._slides = None  # module_info: every touching pushing contact slides
 
     def __getstate__(self) -> dict:
         # bound entry points do not pickle (async vector envs, SuperSuit): bind again on use
@@ -159,15 +160,12 @@ class AnalyticEnvBatch:
 
     def module_info(self, e: int = 0) -> dict[str, np.ndarray]:
         """Per-module state of copy ``e`` after the last step (keys:
-        :data:`catomenv.envs.spec.MODULE_INFO`; the rigid model's pushing contacts slide)."""
+        :data:`catomenv.envs.spec.MODULE_INFO`; the rigid model's pushing contacts slide).
+        One bound kernel call (:func:`catomenv.envs.step.module_info`)."""
         st = self.backend.state
-        f = st.fmod[e].copy()
-        touching = f > 0.0
-        status = st.status[e].copy()
-        status[(status == STATUS_ENGAGED) & ~touching] = STATUS_IDLE
-        return {"module_status": status, "module_contact_force": f,
-                "module_touching": touching, "module_sliding": touching.copy(),
-                "module_partner": st.att[e].copy()}  # fmt: skip
+        if self._slides is None:
+            self._slides = np.ones(st.status.shape[1], dtype=np.bool_)
+        return module_info(self._bound, st.status[e], st.fmod[e], st.att[e], self._slides)
 
 
 # --- finiteness of a batch of actions --------------------------------------------------

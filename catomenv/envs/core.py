@@ -18,7 +18,6 @@ from gymnasium import spaces
 
 from ..errors import ConfigError, InstabilityError, ResetNeeded
 from ..fidelity import make_backend
-from ..fidelity.base import STATUS_ENGAGED, STATUS_IDLE
 from ..validation import check_choice, check_keys, check_real
 from .spec import (
     ACTION_DOC,
@@ -381,14 +380,11 @@ class InterfaceStep:
 
     def module_info(self) -> dict[str, np.ndarray]:
         """Per-module state of the last step (copy 0): :data:`.spec.MODULE_INFO`."""
+        from .step import module_info
+
         v = self.view
-        f = v.contact_force[0]
-        status = np.where((v.status[0] == STATUS_ENGAGED) & ~(f > 0.0), STATUS_IDLE,
-                          v.status[0]).astype(np.int8)  # fmt: skip
-        return {"module_status": status, "module_contact_force": f.copy(),
-                "module_touching": v.contact_force[0] > 0.0,
-                "module_sliding": v.sliding[0] & (v.contact_force[0] > 0.0),
-                "module_partner": v.attachment[0].copy()}  # fmt: skip
+        return module_info(self._bound, v.status[0], v.contact_force[0], v.attachment[0],
+                           v.sliding[0])  # fmt: skip
 
 
 class CatomEnv(gym.Env):

@@ -304,6 +304,42 @@ def count_status(status, force):
     return n_eng, dead
 
 
+# --- per-module info --------------------------------------------------------------------
+@njit(**KERNEL)
+def module_info_rows(status, force, partner, sliding, o_status, o_force, o_touching,
+                     o_sliding, o_partner):  # fmt: skip
+    """The per-module info of one copy (spec.MODULE_INFO) into fresh arrays ``o_*`` from
+    its status, contact force (N), partner (reattachments) and sliding rows: the status
+    as observed (:func:`observed_status`), touching = force > 0, sliding only where
+    touching. One call instead of nine NumPy operations per env step."""
+    for i in range(status.shape[0]):
+        f = force[i]
+        touching = f > 0.0
+        o_status[i] = observed_status(status[i], f)
+        o_force[i] = f
+        o_touching[i] = touching
+        o_sliding[i] = sliding[i] and touching
+        o_partner[i] = partner[i]
+
+
+def module_info(bound: dict, status, force, partner, sliding) -> dict[str, np.ndarray]:
+    """:data:`spec.MODULE_INFO` of one copy (fresh arrays) through :func:`module_info_rows`,
+    bound on first use into ``bound`` (the caller's dict of entry points; the rows must
+    keep their types)."""
+    n = status.shape[0]
+    out = (np.empty(n, np.int8), np.empty(n), np.empty(n, np.bool_), np.empty(n, np.bool_),
+           np.empty(n, partner.dtype))  # fmt: skip
+    args = (status, force, partner, sliding) + out
+    f = bound.get(module_info_rows)
+    if f is None:
+        from .._numba import bind
+
+        f = bound[module_info_rows] = bind(module_info_rows, *args)
+    f(*args)
+    return dict(zip(("module_status", "module_contact_force", "module_touching",
+                     "module_sliding", "module_partner"), out))  # fmt: skip
+
+
 # --- batched entry points for backends without a fused kernel (the DEM fidelities) ---------
 class ModuleView(NamedTuple):
     """What a backend reports of each module (``ActuatorBackend.module_state`` keys), for

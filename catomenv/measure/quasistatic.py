@@ -307,11 +307,12 @@ class QuasiStaticDriver:
         layers, are the scatter of docs/reproduction.md.
         """
         sc = self.scene
-        if self.released.all():
-            return 0
-        # cheap pre-check: is any module next to the end of its rolling line?
-        if not any_within(self.sim.bodies.pos, sc.active_ids, sc.line_end[:, 0], self.released,
-                          2.2 * sc.r * 1.2):  # fmt: skip
+        # cheap pre-check: is any module not yet released next to the end of its rolling
+        # line? (False as well once every module is released)
+        near = getattr(self, "_near", None)
+        if near is None:
+            near = self._near = (np.ascontiguousarray(sc.line_end[:, 0]), 2.2 * sc.r * 1.2)
+        if not any_within(self.sim.bodies.pos, sc.active_ids, near[0], self.released, near[1]):
             return 0
         # at the end of the line (first weak partner in line_end) and aligned (rolling
         # angle of Eq. (17) >= alpha_align - margin) or touching another active module
@@ -557,12 +558,17 @@ class QuasiStaticDriver:
         a = self.approach
         n = max(1, int(n_steps))
         ch = a.creep_chunk
-        sizes = np.full((n + ch - 1) // ch, ch, dtype=np.int64)
-        sizes[-1] = n - ch * (sizes.size - 1)
-        mid = np.cumsum(sizes) - 0.5 * sizes
-        w = np.sin(math.pi * mid / n) ** 2
-        vel = dz * w / (float(np.dot(w, sizes)) * self.sim.dt)
-        for vk, k in zip(vel.tolist(), sizes.tolist()):
+        key = (dz, n, ch, self.sim.dt)
+        prof = getattr(self, "_profile", None)
+        if prof is None or prof[0] != key:
+            # the profile of the last call is kept: every increment's creep is the same
+            sizes = np.full((n + ch - 1) // ch, ch, dtype=np.int64)
+            sizes[-1] = n - ch * (sizes.size - 1)
+            mid = np.cumsum(sizes) - 0.5 * sizes
+            w = np.sin(math.pi * mid / n) ** 2
+            vel = dz * w / (float(np.dot(w, sizes)) * self.sim.dt)
+            prof = self._profile = (key, list(zip(vel.tolist(), sizes.tolist())))
+        for vk, k in prof[1]:
             self._set_wall_velocity(vk)
             self.sim.step(k)
             self.check_deactivation()
