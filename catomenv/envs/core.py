@@ -355,7 +355,7 @@ class InterfaceStep:
 
         b, o, out = self.backend, self.opts, self.out
         torque, mode = self._ctl
-        if actions.dtype == np.float64 and actions.flags.c_contiguous:
+        if actions.dtype == np.float64 and actions.ndim == 2 and actions.flags.c_contiguous:
             self._call(decode_batch, actions, self.ep.tau, torque, mode)
         else:
             decode_batch(actions, self.ep.tau, torque, mode)
