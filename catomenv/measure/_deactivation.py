@@ -1,4 +1,5 @@
-"""The deactivation test of :meth:`QuasiStaticDriver.check_deactivation` in one Numba call.
+"""The deactivation test of :meth:`QuasiStaticDriver.check_deactivation` in one Numba call
+(and the driver's other per-chunk write, the wall velocity).
 
 The driver checks every ``check_every`` steps (and every chunk of the smooth final
 approach) whether a module at the end of its rolling line has aligned (Sec. 3.1.1, Fig.
@@ -86,3 +87,14 @@ def deactivation_candidates(n_rows, ids, meta, state, pos, act_of, active_ids, r
             new[a] = True
             count += 1
     return count
+
+
+@njit(**EXACT)
+def set_vertical_velocity(vel, ids, vz):
+    """Velocity (0, 0, vz) m/s of the bodies ``ids`` (the quasi-static driver's upper wall,
+    written before every chunk of a move: one call instead of a NumPy fancy assignment)."""
+    for k in range(ids.shape[0]):
+        b = ids[k]
+        vel[b, 0] = 0.0
+        vel[b, 1] = 0.0
+        vel[b, 2] = vz

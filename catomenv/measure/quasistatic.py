@@ -60,7 +60,7 @@ from ..errors import ConfigError
 from ..physics import RECONNECT_RELEASE, WEAK, DEMParams, Simulation
 from ..physics.observe import any_within
 from ..scenes.scene import Scene
-from ._deactivation import deactivation_candidates
+from ._deactivation import deactivation_candidates, set_vertical_velocity
 
 
 @dataclass(frozen=True)
@@ -475,7 +475,7 @@ class QuasiStaticDriver:
             self.sim.set_velocity(self._wall, (0.0, 0.0, vz))
             self._wall_checked = True
             return
-        self.sim.bodies.vel[self._wall] = (0.0, 0.0, vz)
+        set_vertical_velocity(self.sim.bodies.vel, self._wall, float(vz))
 
     def move(self, dz: float, n_steps: int | None = None) -> int:
         """Move the wall by dz (m) at ``approach.speed`` (or in exactly n_steps), then stop."""
