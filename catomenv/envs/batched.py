@@ -129,7 +129,7 @@ class AnalyticEnvBatch:
         self._kernel = step_parallel if b.n_chunks > 1 else step_serial
         self._bound = {}
         self._reset_bound = None
-        self._slides = None  # module_info: every touching pushing contact slides
+        self._slides = np.ones(n, dtype=np.bool_)  # module_info: touching contacts slide
 
     def __getstate__(self) -> dict:
         # bound entry points do not pickle (async vector envs, SuperSuit): bind again on use
@@ -163,8 +163,6 @@ class AnalyticEnvBatch:
         :data:`catomenv.envs.spec.MODULE_INFO`; the rigid model's pushing contacts slide).
         One bound kernel call (:func:`catomenv.envs.step.module_info`)."""
         st = self.backend.state
-        if self._slides is None:
-            self._slides = np.ones(st.status.shape[1], dtype=np.bool_)
         return module_info(self._bound, st.status[e], st.fmod[e], st.att[e], self._slides)
 
 
