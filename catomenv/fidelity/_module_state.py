@@ -10,8 +10,9 @@ columns is ``(x0 + x2) + x1``, NumPy's two-lane SIMD loop) and the same operatio
 the same numbers bit for bit (tested against the NumPy version in
 tests/fidelity/test_module_state_kernel.py). One physical idea per function:
 
-* :func:`weak_partners`: the weak partners of each module (their mean position, the
-  highest partner index), Sec. 3.3;
+* :func:`catomenv.measure._deactivation.weak_partners` (shared with the deactivation test:
+  the sum of the weak partners' positions) and :func:`partner_index` (the highest partner
+  index), Sec. 3.3;
 * :func:`rolling_phase`: the rolling angle alpha of Eq. (17) about them;
 * :func:`pushed_contacts`: the normal force on what each module pushes, whether that
   contact slides (Coulomb limit), whether the module is blocked at a reattachment point;
@@ -26,6 +27,7 @@ import math
 from numba import njit
 
 from .._numba import invalidate_stale_kernels
+from ..measure._deactivation import weak_partners
 from ..physics._jit import EXACT
 from ..physics.layout import F_LIVE, ID_I, ID_J, M_FLAGS, M_KIND, ST_FN, ST_FS
 from ..physics.state import FIXED, NO_BOND, WEAK
@@ -47,30 +49,19 @@ NO_PARTNER = -(2**63)
 
 
 @njit(**EXACT)
-def weak_partners(n_rows, ids, meta, pos, index, act_of, acc, cnt, partner):
-    """Sum of the positions (m) of each module's weak partners into ``acc`` (n, 3), their
-    number into ``cnt`` and the highest partner ``Bodies.index`` into ``partner``
-    (:data:`NO_PARTNER` without one). Rows in order, the module as body i, then as j."""
-    for a in range(acc.shape[0]):
-        acc[a, 0] = 0.0
-        acc[a, 1] = 0.0
-        acc[a, 2] = 0.0
-        cnt[a] = 0.0
+def partner_index(n_rows, ids, meta, index, act_of, partner):
+    """The highest ``Bodies.index`` of each module's weak partners into ``partner``
+    (:data:`NO_PARTNER` without one), over the live WEAK rows (Sec. 3.3)."""
+    for a in range(partner.shape[0]):
         partner[a] = NO_PARTNER
-    for side in range(2):
-        for k in range(n_rows):
-            if (meta[k, M_FLAGS] & F_LIVE) == 0 or meta[k, M_KIND] != _WEAK:
-                continue
-            i = ids[k, ID_I] if side == 0 else ids[k, ID_J]
+    for k in range(n_rows):
+        if (meta[k, M_FLAGS] & F_LIVE) == 0 or meta[k, M_KIND] != _WEAK:
+            continue
+        for side in range(2):
+            a = act_of[ids[k, ID_I]] if side == 0 else act_of[ids[k, ID_J]]
             j = ids[k, ID_J] if side == 0 else ids[k, ID_I]
-            a = act_of[i]
-            if a >= 0:
-                acc[a, 0] += pos[j, 0]
-                acc[a, 1] += pos[j, 1]
-                acc[a, 2] += pos[j, 2]
-                cnt[a] += 1.0
-                if index[j] > partner[a]:
-                    partner[a] = index[j]
+            if a >= 0 and index[j] > partner[a]:
+                partner[a] = index[j]
 
 
 @njit(**EXACT)
@@ -158,14 +149,16 @@ def module_status(partner, force, stuck, released, status):
 @njit(**EXACT)
 def module_state_rows(n_rows, ids, meta, state, pos, index, role, material, act_of,
                       active_ids, roll_radial, rolling_direction, weak_mat, pump, next_up,
-                      upper_mask, index0, released, mu, slide_factor, acc, cnt, partner,
-                      stuck, phase, attachment, force, status, sliding, working):  # fmt: skip
+                      upper_mask, index0, released, mu, slide_factor, acc, cnt, first,
+                      partner, stuck, phase, attachment, force, status, sliding,
+                      working):  # fmt: skip
     """Every array of :meth:`ElasticBackend.module_state` from the contact rows (n_rows,
     ids, meta, state of the contact arrays) and the bodies: phase (rad), attachment
     (partner index - ``index0``, -1 without a partner), contact force (N), status, sliding
     (only where the force is compressive) and working (status ENGAGED). ``acc``, ``cnt``,
-    ``partner``, ``stuck`` are scratch."""
-    weak_partners(n_rows, ids, meta, pos, index, act_of, acc, cnt, partner)
+    ``first``, ``partner``, ``stuck`` are scratch."""
+    weak_partners(n_rows, ids, meta, pos, act_of, acc, cnt, first)
+    partner_index(n_rows, ids, meta, index, act_of, partner)
     rolling_phase(pos, active_ids, roll_radial, rolling_direction, acc, cnt, phase)
     pushed_contacts(n_rows, ids, meta, state, index, role, material, act_of, weak_mat, pump,
                     next_up, upper_mask, partner, mu, slide_factor, force, sliding,

@@ -277,7 +277,7 @@ class ElasticBackend(ActuatorBackend):
                           bool(self._pump), self._next_up, self._upper_mask,
                           c64(self._index0, dtype=np.int64))  # fmt: skip
         self._ms_scratch = (np.zeros((n, 3)), np.zeros(n), np.zeros(n, dtype=np.int64),
-                            np.zeros(n, dtype=np.bool_))  # fmt: skip
+                            np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.bool_))  # fmt: skip
         self._axis = c64(sc.torque_axis, dtype=float)
         self._work_rows = np.zeros(n)
 

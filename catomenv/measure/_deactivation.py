@@ -29,23 +29,17 @@ _WEAK = int(WEAK)
 
 
 @njit(**EXACT)
-def deactivation_candidates(n_rows, ids, meta, state, pos, act_of, active_ids, roll_radial,
-                            rolling_direction, line_end, released, alpha_min, acc, cnt,
-                            first, touch, new):  # fmt: skip
-    """Modules to deactivate now: ``new[a]`` True for module a not yet ``released`` whose
-    first weak partner (the last one in row order, as ``rolling_angles``) is in its
-    ``line_end`` row and whose rolling angle (rad, Eq. (17), about the mean position of
-    its weak partners) is >= ``alpha_min`` or that touches another active module (fn >
-    0). ``acc`` (n, 3), ``cnt``, ``first``, ``touch`` (n,) are scratch. Returns how many."""
-    n = active_ids.shape[0]
-    for a in range(n):
+def weak_partners(n_rows, ids, meta, pos, act_of, acc, cnt, first):
+    """The weak partners of each active module (``act_of[body]`` >= 0) over the live WEAK
+    contact rows, in row order, the module as body i, then as body j: the sum of their
+    positions (m) into ``acc`` (n, 3), their number into ``cnt``, the last one met (the
+    first partner of ``rolling_angles``) into ``first`` (-1 without one)."""
+    for a in range(acc.shape[0]):
         acc[a, 0] = 0.0
         acc[a, 1] = 0.0
         acc[a, 2] = 0.0
         cnt[a] = 0.0
         first[a] = -1
-        touch[a] = False
-        new[a] = False
     for side in range(2):
         for k in range(n_rows):
             if (meta[k, M_FLAGS] & F_LIVE) == 0 or meta[k, M_KIND] != _WEAK:
@@ -59,6 +53,22 @@ def deactivation_candidates(n_rows, ids, meta, state, pos, act_of, active_ids, r
                 acc[a, 2] += pos[j, 2]
                 cnt[a] += 1.0
                 first[a] = j
+
+
+@njit(**EXACT)
+def deactivation_candidates(n_rows, ids, meta, state, pos, act_of, active_ids, roll_radial,
+                            rolling_direction, line_end, released, alpha_min, acc, cnt,
+                            first, touch, new):  # fmt: skip
+    """Modules to deactivate now: ``new[a]`` True for module a not yet ``released`` whose
+    first weak partner (the last one in row order, as ``rolling_angles``) is in its
+    ``line_end`` row and whose rolling angle (rad, Eq. (17), about the mean position of
+    its weak partners) is >= ``alpha_min`` or that touches another active module (fn >
+    0). ``acc`` (n, 3), ``cnt``, ``first``, ``touch`` (n,) are scratch. Returns how many."""
+    n = active_ids.shape[0]
+    for a in range(n):
+        touch[a] = False
+        new[a] = False
+    weak_partners(n_rows, ids, meta, pos, act_of, acc, cnt, first)
     for k in range(n_rows):
         if (meta[k, M_FLAGS] & F_LIVE) == 0 or not state[k, ST_FN] > 0.0:
             continue

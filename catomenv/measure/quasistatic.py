@@ -484,16 +484,20 @@ class QuasiStaticDriver:
         dt = self.sim.dt
         n = n_steps or max(1, int(math.ceil(abs(dz) / (self.approach.speed * dt))))
         self._set_wall_velocity(dz / (n * dt))
+        self._step_checked(n)
+        self._set_wall_velocity(0.0)
+        self.dH += dz
+        self.steps += n
+        return n
+
+    def _step_checked(self, n: int) -> None:
+        """n steps in pieces of ``approach.check_every``, the deactivation check after each."""
         left = n
         while left > 0:
             k = min(left, self.approach.check_every)
             self.sim.step(k)
             left -= k
             self.check_deactivation()
-        self._set_wall_velocity(0.0)
-        self.dH += dz
-        self.steps += n
-        return n
 
     def move_sampled(self, v: float, n: int, every: int) -> tuple[float, int]:
         """The wall at ``v`` (m/s) for ``n`` steps in chunks of ``every`` steps, its force
@@ -516,12 +520,7 @@ class QuasiStaticDriver:
                 if dz != 0.0:  # as move(): nothing at all for dz = 0
                     self._set_wall_velocity(dz / (s * dt))
                     moving = True
-                    left = s
-                    while left > 0:
-                        kk = min(left, self.approach.check_every)
-                        self.sim.step(kk)
-                        left -= kk
-                        self.check_deactivation()
+                    self._step_checked(s)
                     self.dH += dz
                     self.steps += s
                 elif moving:
