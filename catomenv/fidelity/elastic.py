@@ -271,7 +271,7 @@ class ElasticBackend(ActuatorBackend):
         # the arguments of the module-state kernel that depend only on the scene, and its
         # scratch (fidelity/_module_state.py)
         c64 = np.ascontiguousarray
-        self._ms_scene = (b.index, b.role, b.material, self.driver._act_of,
+        self._ms_scene = (self.driver._act_of,
                           c64(sc.active_ids, dtype=np.int64), c64(sc.roll_radial, dtype=float),
                           c64(sc.rolling_direction, dtype=float), c64(self._weak_mat),
                           bool(self._pump), self._next_up, self._upper_mask,
@@ -461,7 +461,9 @@ class ElasticBackend(ActuatorBackend):
                "sliding": np.empty(n, dtype=np.bool_)}  # fmt: skip
         sim._coerce_writable()
         C = sim._C
-        module_state_rows(C.n, C.ids, C.meta, C.state, sim.bodies.pos, *self._ms_scene,
+        b = sim.bodies
+        module_state_rows(C.n, C.ids, C.meta, C.state, b.pos, b.index, b.role, b.material,
+                          *self._ms_scene,
                           self.driver.released, float(self.mu), 1.0 - SLIDING_TOL,
                           *self._ms_scratch, out["phase"], out["attachment"],
                           out["contact_force"], out["status"], out["sliding"],
