@@ -299,8 +299,9 @@ class InterfaceStep:
         self.failure: InstabilityError | None = None
 
     def __getstate__(self) -> dict:
-        # bound entry points do not pickle (async vector envs): bind again on use
-        return {**self.__dict__, "_bound": {}}
+        # bound entry points do not pickle (async vector envs, DEM workers): bind again on
+        # use; the jam reference is made again too
+        return {**self.__dict__, "_bound": {}, "_rule": None}
 
     def _call(self, fn, *args) -> None:
         """``fn(*args)`` through its entry point bound on first use
