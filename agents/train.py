@@ -27,7 +27,7 @@ Config keys (YAML mapping):
   ``n_envs * n_active`` rows).
 * ``vec_env`` (default "native"): the single-agent SB3 VecEnv -- "native": the env's
   native vector env (``gym.make_vec(..., vectorization_mode="vector_entry_point")``,
-  one kernel call per step at the analytic fidelity, the threaded DEM vector env at the
+  one kernel call per step at the analytic fidelity, the DEM vector env (worker processes) at the
   DEM ones) through :class:`catomenv.integrations.sb3.NativeVecEnv` and SB3's
   ``VecMonitor``; "dummy": SB3's ``DummyVecEnv`` of ``gym.make`` envs (Monitor-wrapped).
   Same seeds (copy i: seed + i) and the same numbers either way. Multi-agent:

@@ -36,7 +36,7 @@ Parallel across copies, two ways (no setting changes a number):
 * **threads** (``workers=0``): the copies live in this process (:attr:`envs`), split into
   ``threads`` chunks on Python threads; the DEM step loop
   (:func:`catomenv.physics.step.run_steps`) releases the GIL, the driver's Python
-  bookkeeping between its calls (20-50 % of a DEM env step) does not.
+  bookkeeping between its calls (2-15 % of a DEM env step) does not.
 
 Defaults (:func:`default_workers`, :func:`default_threads`): worker processes, one per
 available CPU (at most ``num_envs``), when there are two or more CPUs and copies, else
@@ -45,19 +45,18 @@ every copy in the caller's thread; ``CATOMENV_DEM_WORKERS`` (0-1024) and
 Measured on this 2-core machine (``catomenv bench env --scenes pump-4,square-4x1
 --fidelity rigid-frames,elastic --dem-steps 20 --dem-num-envs 64 --dem-vec-steps 3``,
 aggregate env steps/s of 64 copies over the single env in the same run; README speed
-table): 2 threads 0.69-1.49x at load 0.4 (pump Nz = 4 dynamic 0.69-0.86x: slower than one
-thread, hence the default 1), 0.58-1.50x at load 3.5-6.4; 2 worker processes 0.62-1.17x at
-load 3.5-6.4, where the machine's other sessions left this process tree 0.47-1.06 of the two
-cores (autogroup scheduling), and 0.77-1.16x the single env's env steps per CPU second: no
-measurable cost per step (the caller's CPU is 0.07-0.24 % of a vector step's wall time),
-so an expected ~2x on two free cores (the most two cores give; not measured: no quiet
-moment that session). Start-up: 3.4-4.6 s per vector
-env at load 4-6 (in parallel per worker: import 0.4 s, unpickling the template and with it
-loading the Numba cache 1.7 s; deep copies 4 ms per copy).
+table), load 0.9-1.4: 2 worker processes 1.87-2.03x, 2 threads 1.66-1.98x (before the
+bookkeeping kernels of :mod:`catomenv.fidelity._module_state` and company, 2 threads were
+0.69-1.49x, slower than one on the dynamic pump: hence the threads default 1). At load
+3.5-6.4, where the machine's other sessions left this process tree 0.47-1.06 of the two
+cores (autogroup scheduling), workers gave 0.62-1.17x. Two cores give at most ~2x: each
+copy does the single env's DEM steps, 85-98 % of a single env step. Start-up: 3.4-4.6 s
+per vector env at load 4-6 (in parallel per worker: import 0.4 s, unpickling the template
+and with it loading the Numba cache 1.7 s; deep copies 4 ms per copy).
 
 What is not batched: the copies are not stepped in one kernel call (the loading program
-of :class:`catomenv.measure.quasistatic.QuasiStaticDriver` runs per copy in Python; a
-Numba port of it was prototyped on branch ``i14-vecenv-port-wip``, see its docstring).
+of :class:`catomenv.measure.quasistatic.QuasiStaticDriver` runs per copy; its bookkeeping
+is Numba kernels called from Python between DEM step loops).
 """
 
 from __future__ import annotations
