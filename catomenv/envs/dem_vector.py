@@ -72,6 +72,7 @@ from gymnasium.vector.utils import batch_space
 
 from ..errors import ConfigError
 from ..validation import check_int
+from .vector import split_reset_mask
 
 #: the DEM fidelities this vector env serves
 DEM_FIDELITIES = ("elastic", "rigid-frames")
@@ -431,15 +432,7 @@ class DEMVectorEnv(VectorEnv):
             seeds = list(seed)
             if len(seeds) != N:
                 raise ConfigError(f"seed list needs {N} entries, got {len(seeds)}")
-        options = dict(options) if options else {}
-        mask = options.pop("reset_mask", None)
-        if mask is None:
-            mask = np.ones(N, dtype=np.bool_)
-        else:
-            mask = np.asarray(mask)
-            if mask.shape != (N,) or mask.dtype != np.bool_ or not mask.any():
-                raise ConfigError(f"options['reset_mask'] must be a ({N},) bool array with a "
-                                  "True entry")  # fmt: skip
+        mask, options = split_reset_mask(options, N)
         opts = options or None
         if self.workers:
             jobs = {j: ("reset", seeds[r.start : r.stop], opts, mask[r.start : r.stop])

@@ -27,6 +27,20 @@ from .core import action_space, batched_step_class, observation_space, start_elo
 from .spec import EnvOptions
 
 
+def split_reset_mask(options: dict | None, num_envs: int) -> tuple[np.ndarray, dict]:
+    """``options["reset_mask"]`` of a vector reset, as Gymnasium's sync vector env takes it:
+    the ((num_envs,) bool, at least one True) copies to reset, all of them without it.
+    Returns (mask, a copy of the other options); a malformed mask raises ConfigError."""
+    options = dict(options) if options else {}
+    mask = options.pop("reset_mask", None)
+    if mask is None:
+        return np.ones(num_envs, dtype=np.bool_), options
+    mask = np.asarray(mask)
+    if mask.shape != (num_envs,) or mask.dtype != np.bool_ or not mask.any():
+        raise ConfigError(f"options['reset_mask'] must be a ({num_envs},) bool array with a "
+                          "True entry")  # fmt: skip
+    return mask, options
+
 class CatomVectorEnv(VectorEnv):
     """``num_envs`` copies of one scene stepped together (see module docstring).
 
@@ -89,15 +103,7 @@ class CatomVectorEnv(VectorEnv):
         ``options["reset_mask"]`` ((N,) bool, as Gymnasium's sync vector env) resets only
         those. The info is the sync vector env's: ``elongation`` (m) and its ``_`` mask."""
         N = self.num_envs
-        options = dict(options) if options else {}
-        mask = options.pop("reset_mask", None)
-        if mask is None:
-            mask = np.ones(N, dtype=np.bool_)
-        else:
-            mask = np.asarray(mask)
-            if mask.shape != (N,) or mask.dtype != np.bool_ or not mask.any():
-                raise ConfigError(f"options['reset_mask'] must be a ({N},) bool array with a "
-                                  "True entry")  # fmt: skip
+        mask, options = split_reset_mask(options, N)
         if seed is not None:
             seeds = [seed + i for i in range(N)] if isinstance(seed, int) else list(seed)
             if len(seeds) != N:
