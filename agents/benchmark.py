@@ -52,9 +52,10 @@ CONFIG_KEYS = ("title", "seeds", "models_dir", "results_dir", "out_md", "out_jso
                "train_defaults", "tasks", "intro")  # fmt: skip
 TASK_KEYS = ("name", "env_id", "env_kwargs", "payload_per_module", "payload_of_capacity",
              "why", "room", "policies", "seeds", "train", "recheck", "recheck_fidelities",
-             "note", "multiagent")  # fmt: skip
+             "recheck_substeps", "models_from", "note", "multiagent")  # fmt: skip
 TRAIN_KEYS = ("total_timesteps", "n_envs", "policy_kwargs", "algo_kwargs", "eval_every",
-              "checkpoint_every", "seeds", "train_env_kwargs", "vec_env")  # fmt: skip
+              "checkpoint_every", "seeds", "train_env_kwargs", "vec_env",
+              "init_from")  # fmt: skip
 #: the units of the payload_per_module shortcut: tau / r of the scene (N)
 DEFAULT_R, DEFAULT_TAU = 65e-6, 16e-12
 
@@ -91,6 +92,7 @@ def load_config(path: str) -> dict:
                 raise ConfigError(f"{where}: '{k}' is required")
         if t["name"] in names:
             raise ConfigError(f"{where}: duplicate task name {t['name']!r}")
+        earlier = set(names)  # the tasks listed before this one
         names.add(t["name"])
         t["env_kwargs"] = dict(t.get("env_kwargs") or {})
         if t.get("payload_per_module") is not None:
@@ -106,13 +108,26 @@ def load_config(path: str) -> dict:
             if algo not in TRAINED:
                 raise ConfigError(f"{where}.train: {algo!r} unknown; allowed {TRAINED}")
             check_keys(f"{where}.train.{algo}", spec or {}, TRAIN_KEYS)
+            src = (spec or {}).get("init_from")
+            if src is not None and src not in earlier:
+                raise ConfigError(f"{where}.train.{algo}.init_from: {src!r} is not a task "
+                                  f"listed before it")  # fmt: skip
         for p in t["policies"]:
             if p not in TRAINED and not P.is_scripted(p):
                 raise ConfigError(
                     f"{where}.policies: {p!r} unknown; allowed {sorted(P.SCRIPTED)}, "
                     f"{list(TRAINED)} or a YAML schedule"
                 )
+        src = t.get("models_from")
+        if src is not None:
+            if src not in earlier:
+                raise ConfigError(f"{where}.models_from: {src!r} is not a task listed before "
+                                  f"it; allowed {sorted(earlier)}")  # fmt: skip
+            if t["train"]:
+                raise ConfigError(f"{where}: a task with models_from evaluates the models "
+                                  f"of {src!r}; it has no train section")  # fmt: skip
         t["recheck"] = bool(t.get("recheck", False))
+        t["recheck_substeps"] = _substep_rows(where, t.get("recheck_substeps") or [])
         t["multiagent"] = bool(t.get("multiagent", False))
         if t["multiagent"]:
             scene_of(t)  # a clear error for an env id without a PettingZoo view
@@ -121,6 +136,31 @@ def load_config(path: str) -> dict:
                 raise ConfigError(f"{where}.train: multiagent tasks train ppo only (parameter-"
                                   f"shared), not {bad}")  # fmt: skip
     return cfg
+
+
+def _substep_rows(where: str, rows) -> list[tuple[int, int | None]]:
+    """``recheck_substeps``: a list of sub-increment counts n (the implicit solver's
+    ``implicit_substeps``) or ``{n: N, depth: D}`` (also ``implicit_max_depth``); returns
+    [(n, depth or None)]."""
+    from catomenv.errors import ConfigError
+    from catomenv.validation import check_int
+
+    if not isinstance(rows, list):
+        raise ConfigError(f"{where}.recheck_substeps must be a list, got {rows!r}")
+    out = []
+    for x in rows:
+        if isinstance(x, dict):
+            bad = set(x) - {"n", "depth"}
+            if bad or "n" not in x:
+                raise ConfigError(f"{where}.recheck_substeps: {x!r}; an entry is N or "
+                                  f"{{n: N, depth: D}}")  # fmt: skip
+            d = x.get("depth")
+            out.append((check_int(f"{where}.recheck_substeps.n", x["n"], 1, 10000),
+                        None if d is None else
+                        check_int(f"{where}.recheck_substeps.depth", d, 0, 20)))  # fmt: skip
+        else:
+            out.append((check_int(f"{where}.recheck_substeps", x, 1, 10000), None))
+    return out
 
 
 #: env id (without version) -> the scene name of catomenv.parallel_env
@@ -147,14 +187,22 @@ def trained_policy(task: dict, model, name: str) -> P.BenchPolicy:
     return (P.SharedSchedule if task.get("multiagent") else P.Schedule)(model, name)
 
 
+def _analytic_kwargs(task: dict) -> dict:
+    """The task's env kwargs at the analytic fidelity (cheap, the same modules), without
+    the payload and the DEM fidelities' own keys."""
+    from catomenv.defaults import DEM_KWARGS
+
+    kw = {k: v for k, v in task["env_kwargs"].items() if k != "payload" and k not in DEM_KWARGS}
+    kw["fidelity"] = "analytic"
+    return kw
+
+
 def _n_active_of(task: dict) -> int:
     import gymnasium as gym
 
     import catomenv  # noqa: F401
 
-    kw = {k: v for k, v in task["env_kwargs"].items() if k != "payload"}
-    kw["fidelity"] = "analytic"  # same module count, cheap
-    env = gym.make(resolve_env_id(task["env_id"]), **kw)
+    env = gym.make(resolve_env_id(task["env_id"]), **_analytic_kwargs(task))
     n = env.unwrapped.n_active
     env.close()
     return n
@@ -167,9 +215,7 @@ def _capacity_of(task: dict) -> float:
 
     from catomenv.errors import ConfigError
 
-    kw = {k: v for k, v in task["env_kwargs"].items() if k != "payload"}
-    kw.update(fidelity="analytic", task="lift")
-    env = gym.make(resolve_env_id(task["env_id"]), **kw)
+    env = gym.make(resolve_env_id(task["env_id"]), **{**_analytic_kwargs(task), "task": "lift"})
     cap = getattr(env.unwrapped, "lift_capacity", None)
     env.close()
     if cap is None:
@@ -364,10 +410,22 @@ def recheck_settings(task: dict, fidelities) -> list[tuple[str, dict, bool]]:
         out.append((f"{fid} slow", {**_recheck_kwargs(task, fid, "relax"),
                                     **slow_program(task)}, False))  # fmt: skip
     out += [(f, _recheck_kwargs(task, f, None), False) for f in fidelities if f != fid]
+    if fid != "analytic":
+        # the implicit solver on a finer path: every env step in n sub-increments (the
+        # loading path converged in its increment where two n agree; a dead centre or a
+        # reconnection can set the branch the structure continues on)
+        for n, depth in task.get("recheck_substeps") or []:
+            kw = {**_recheck_kwargs(task, fid, "implicit"), "implicit_substeps": n}
+            label = f"{fid} implicit n={n}"
+            if depth is not None:
+                kw["implicit_max_depth"] = depth
+                label += f" depth={depth}"
+            out.append((label, kw, False))
     return out
 
 
-def recheck(task: dict, trajectories: dict, fidelities, progress=print) -> dict:
+def recheck(task: dict, trajectories: dict, fidelities, progress=print,
+            labels=None) -> dict:  # fmt: skip
     """Re-run each recorded action trajectory with the converged program at the task's
     fidelity and plainly at the other settings (:func:`recheck_settings`).
 
@@ -375,10 +433,13 @@ def recheck(task: dict, trajectories: dict, fidelities, progress=print) -> dict:
     Returns {setting: {policy: record}}: one episode's ``return``, ``steps``, ``force``,
     ``stroke_fraction``, ``wall_s`` and (converged) ``statuses``; for a list of
     trajectories, ``return`` is their mean, with ``std``, ``returns`` (one per seed),
-    ``n``, the summed ``statuses`` and ``per_seed`` (the single records).
+    ``n``, the summed ``statuses`` and ``per_seed`` (the single records). ``labels``:
+    only the settings of these labels (default all).
     """
     out = {}
     for label, kw, conv in recheck_settings(task, fidelities):
+        if labels is not None and label not in labels:
+            continue
         row = {}
         for name, actions in trajectories.items():
             many = bool(actions) and isinstance(actions[0], list)
@@ -425,8 +486,20 @@ def _pool(recs: list[dict]) -> dict:
 
 
 # --- training -----------------------------------------------------------------------------
+def _task_named(cfg: dict, name: str) -> dict:
+    return next(t for t in cfg["tasks"] if t["name"] == name)
+
+
+def _model_task(cfg: dict, task: dict) -> dict:
+    """The task whose trained models ``task`` evaluates: its ``models_from`` task (trained
+    on another setting of the same env, e.g. the analytic fidelity, and run here zero-shot)
+    or itself."""
+    src = task.get("models_from")
+    return _task_named(cfg, src) if src else task
+
+
 def model_path(cfg: dict, task: dict, algo: str, seed: int) -> str:
-    return os.path.join(cfg["models_dir"], task["name"], f"{algo}_s{seed}.zip")
+    return os.path.join(cfg["models_dir"], _model_task(cfg, task)["name"], f"{algo}_s{seed}.zip")
 
 
 def _algo_class(algo: str):
@@ -467,9 +540,12 @@ def _owner(obj, dotted):
 
 
 def train_model(task: dict, algo: str, seed: int, spec: dict, path: str,
-                progress: bool = True) -> dict:  # fmt: skip
+                progress: bool = True, init_path: str | None = None) -> dict:  # fmt: skip
     """Train ``algo`` on ``task`` with ``seed``; save ``path`` (+ ``.curve.json``: the
-    learning curve, env steps and wall time). Resumes from ``<path>.ckpt.zip``."""
+    learning curve, env steps and wall time). Resumes from ``<path>.ckpt.zip``.
+    ``init_path``: start from that trained model (the same seed's of the task the spec's
+    ``init_from`` names; its weights and optimiser state, its step count reset to 0:
+    ``total_timesteps`` counts the steps trained here)."""
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.utils import set_random_seed
@@ -508,6 +584,11 @@ def train_model(task: dict, algo: str, seed: int, spec: dict, path: str,
         model = cls.load(ckpt, env=venv, device="cpu")
         with open(meta_path) as fh:
             meta = json.load(fh)
+    elif init_path is not None:
+        model = cls.load(init_path, env=venv, device="cpu")
+        model.set_random_seed(seed)
+        model.num_timesteps = 0
+        meta["init_from"] = init_path
     else:
         model = cls("MlpPolicy", venv, seed=seed, verbose=0, device="cpu",
                     policy_kwargs=spec["policy_kwargs"] or None, **spec["algo_kwargs"])  # fmt: skip
@@ -573,8 +654,10 @@ def _stats(values) -> dict:
 
 
 def run_task(cfg: dict, task: dict, only=None, do_train=False, timesteps=None,
-             n_seeds=None, do_recheck=True, progress=True) -> dict:  # fmt: skip
-    """Evaluate (and train) every policy of ``task``; returns the task's result dict."""
+             n_seeds=None, do_recheck=True, progress=True, labels=None) -> dict:  # fmt: skip
+    """Evaluate (and train) every policy of ``task``; returns the task's result dict.
+    ``labels``: re-check only these settings (:func:`recheck_settings`), merged into the
+    rows kept from before."""
     say = print if progress else (lambda *a, **k: None)
     env = make_env(task)
     u = env.unwrapped
@@ -598,7 +681,7 @@ def run_task(cfg: dict, task: dict, only=None, do_train=False, timesteps=None,
             continue
         t0 = time.perf_counter()
         if name in TRAINED:
-            spec = train_spec(cfg, task, name)
+            spec = train_spec(cfg, _model_task(cfg, task), name)
             if timesteps:
                 spec["total_timesteps"] = int(timesteps)
             seeds = list(range(n_seeds or spec["seeds"]))
@@ -606,11 +689,14 @@ def run_task(cfg: dict, task: dict, only=None, do_train=False, timesteps=None,
             for s in seeds:
                 path = model_path(cfg, task, name, s)
                 meta_path = path[:-4] + ".curve.json"
-                if do_train and not (os.path.exists(path) and os.path.exists(meta_path)
-                                     and timesteps is None):  # fmt: skip
+                if do_train and not task.get("models_from") and not (
+                        os.path.exists(path) and os.path.exists(meta_path)
+                        and timesteps is None):  # fmt: skip
                     say(f"  train {task['name']} {name} seed {s}: "
                         f"{spec['total_timesteps']} steps")  # fmt: skip
-                    train_model(task, name, s, spec, path, progress)
+                    src = spec.get("init_from")
+                    init = model_path(cfg, _task_named(cfg, src), name, s) if src else None
+                    train_model(task, name, s, spec, path, progress, init)
                 if not os.path.exists(path):
                     continue
                 model = _algo_class(name).load(path, device="cpu")
@@ -667,8 +753,9 @@ def run_task(cfg: dict, task: dict, only=None, do_train=False, timesteps=None,
             chosen["fixed"] = ep["actions"]
         if chosen:
             fids = task.get("recheck_fidelities") or ["rigid-frames", "elastic", "analytic"]
-            new = recheck(task, chosen, fids, progress=say)
-            merged = {} if "fixed" in chosen else dict(res["recheck"] or {})
+            new = recheck(task, chosen, fids, progress=say, labels=labels)
+            keep = "fixed" not in chosen or labels is not None
+            merged = dict(res["recheck"] or {}) if keep else {}
             for label, row in new.items():
                 merged[label] = {**merged.get(label, {}), **row}
             res["recheck"] = merged
@@ -929,6 +1016,9 @@ def main(argv=None) -> int:
     p.add_argument("--seeds", type=int, default=None, help="override the training seeds")
     p.add_argument("--report-only", action="store_true", help="only rebuild the report")
     p.add_argument("--no-recheck", action="store_true", help="skip the DEM re-checks")
+    p.add_argument("--recheck-settings", default=None,
+                   help="comma-separated re-check labels to (re)compute, e.g. 'rigid-frames "
+                        "implicit n=512'; the other rows are kept from the last run")  # fmt: skip
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
     command = "python -m agents.benchmark " + " ".join(argv if argv is not None else sys.argv[1:])
@@ -944,10 +1034,12 @@ def main(argv=None) -> int:
         os.makedirs(cfg["results_dir"], exist_ok=True)
         if not a.report_only:
             only = set(a.policies.split(",")) if a.policies else None
+            labels = (set(x.strip() for x in a.recheck_settings.split(","))
+                      if a.recheck_settings else None)  # fmt: skip
             for n in names:
                 print(f"task {n}", flush=True)
                 res = run_task(cfg, known[n], only, a.train, a.timesteps, a.seeds,
-                               not a.no_recheck, not a.no_progress)  # fmt: skip
+                               not a.no_recheck, not a.no_progress, labels)  # fmt: skip
                 prev = (_load_task_result(cfg, n) or {}).get("commands", [])
                 res["commands"] = [*prev, command]
                 with open(_task_json(cfg, n), "w") as fh:

@@ -186,8 +186,9 @@ def write_outputs(results: dict, out: str, title: str) -> None:
 
 
 def evaluate_model(model: str, benchmark: str = "configs/rl_benchmark.yaml",
-                   converged: bool = False) -> dict:
-    """Fixed schedule vs a benchmark model on its task (see the module docstring); returns
+                   converged: bool = False, task_name: str | None = None) -> dict:
+    """Fixed schedule vs a benchmark model on its task (see the module docstring), or on
+    ``task_name``: a task that evaluates it zero-shot (``models_from``); returns
     {"task", "algo", "fixed", "model", "ratio", "recorded"} and, with ``converged`` (a DEM
     task), "converged": both trajectories re-run open loop with the converged relaxation
     program ({"fixed", "model"}: return and point statuses,
@@ -208,7 +209,12 @@ def evaluate_model(model: str, benchmark: str = "configs/rl_benchmark.yaml",
     tasks = {t["name"]: t for t in cfg["tasks"]}
     if meta.get("task") not in tasks:
         raise ConfigError(f"task {meta.get('task')!r} of {model!r} is not in {benchmark}")
-    task = tasks[meta["task"]]
+    if task_name is not None:
+        users = [n for n, t in tasks.items() if t.get("models_from") == meta["task"]]
+        if task_name != meta["task"] and task_name not in users:
+            raise ConfigError(f"--task {task_name!r}: {model!r} was trained on "
+                              f"{meta['task']!r}; allowed {[meta['task'], *users]}")  # fmt: skip
+    task = tasks[task_name or meta["task"]]
     env = B.make_env(task)
     algo = meta.get("algo", "ppo")
     net = B._algo_class(algo).load(model, device="cpu")
@@ -249,6 +255,9 @@ def main(argv=None) -> int:
                    "against the fixed schedule on its task")  # fmt: skip
     p.add_argument("--benchmark", default="configs/rl_benchmark.yaml",
                    help="the benchmark config of --model")  # fmt: skip
+    p.add_argument("--task", default=None, help="with --model: the benchmark task to run it "
+                   "in (default the one it was trained on; or a task whose models_from "
+                   "names that one)")  # fmt: skip
     p.add_argument("--converged", action="store_true", help="with --model on a DEM task: "
                    "also re-run both trajectories with the converged program")  # fmt: skip
     p.add_argument("--seeds", default=None, help="comma list, overrides the config")
@@ -259,7 +268,7 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     if a.model:
         try:
-            r = evaluate_model(a.model, a.benchmark, a.converged)
+            r = evaluate_model(a.model, a.benchmark, a.converged, a.task)
         except CatomenvError as exc:
             print(f"evaluate: error: {exc}", file=sys.stderr)
             return 2

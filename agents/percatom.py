@@ -6,11 +6,11 @@ Both act on one agent's observation (:mod:`catomenv.envs.neighbourhood`) and out
 * the shared MLP: SB3's ``MlpPolicy`` on the agent's observation (either layout);
 * :class:`NeighbourhoodEncoder`: attention of the module over its neighbourhood (itself,
   the neighbour below, the neighbour above; absent neighbours masked) on the
-  ``observation="local"`` layout; a plain ``torch.nn.Module``, wrapped for SB3 as the
-  features extractor :class:`NeighbourhoodExtractor`
+  ``observation="local"`` or ``"local_progress"`` layout; a plain ``torch.nn.Module``,
+  wrapped for SB3 as the features extractor :class:`NeighbourhoodExtractor`
   (``policy_kwargs={"features_extractor_class": NeighbourhoodExtractor}``) and for RLlib
-  by :func:`register_rllib` (a custom RLModule encoder, registered when RLlib is
-  installed).
+  as the PPO RLModule ``NeighbourhoodPPOModule`` (:func:`rllib_module_spec`; built when
+  RLlib is installed).
 
 :func:`policy_kwargs` gives the SB3 ``policy_kwargs`` of an architecture name
 (:data:`ARCHS`).
@@ -21,10 +21,12 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from catomenv.envs.neighbourhood import N_BLOCK, N_LOCAL_NB, TAIL_FEATURES
+from catomenv.envs.neighbourhood import N_BLOCK, N_TAIL
 
-#: architecture name -> per-agent observation layout it needs
+#: architecture name -> per-agent observation layout it needs by default
 ARCHS = {"mlp": None, "neighbourhood": "local"}
+#: the observation modes the neighbourhood encoder reads (the tail length differs)
+NEIGHBOURHOOD_OBSERVATIONS = tuple(N_TAIL)
 
 
 class NeighbourhoodEncoder(nn.Module):
@@ -33,20 +35,26 @@ class NeighbourhoodEncoder(nn.Module):
     embedding, the module's own token attends over the present tokens (single-head
     dot-product attention, the absent neighbours masked by their ``present`` flags), and the
     attended message, the own token and the tail entries (wall contact, wall force, cycle
-    phase, payload) go through one layer to ``features_dim`` features. Input (B, 39)."""
+    phase, payload; with ``observation="local_progress"`` also the elongation) go through
+    one layer to ``features_dim`` features. Input (B, 39) (``"local"``) or (B, 40)
+    (``"local_progress"``), by ``observation``."""
 
-    def __init__(self, dim: int = 32, features_dim: int = 64):
+    def __init__(self, dim: int = 32, features_dim: int = 64, observation: str = "local"):
+        from catomenv.validation import check_choice
+
         super().__init__()
-        self.dim, self.features_dim = dim, features_dim
+        check_choice("observation", observation, NEIGHBOURHOOD_OBSERVATIONS)
+        self.dim, self.features_dim, self.observation = dim, features_dim, observation
+        self.n_in = 3 * N_BLOCK + 2 + N_TAIL[observation]
         self.embed = nn.Linear(N_BLOCK, dim)
         self.role = nn.Parameter(torch.zeros(3, dim))
         self.q, self.k, self.v = (nn.Linear(dim, dim) for _ in range(3))
-        self.out = nn.Linear(2 * dim + len(TAIL_FEATURES), features_dim)
+        self.out = nn.Linear(2 * dim + N_TAIL[observation], features_dim)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if x.shape[-1] != N_LOCAL_NB:
-            raise ValueError(f"NeighbourhoodEncoder needs observation='local' inputs of "
-                             f"{N_LOCAL_NB} entries, got {x.shape[-1]}")  # fmt: skip
+        if x.shape[-1] != self.n_in:
+            raise ValueError(f"NeighbourhoodEncoder needs observation={self.observation!r} "
+                             f"inputs of {self.n_in} entries, got {x.shape[-1]}")  # fmt: skip
         k = N_BLOCK
         own, below, above = x[:, :k], x[:, k : 2 * k], x[:, 2 * k + 1 : 3 * k + 1]
         present = torch.stack([torch.ones_like(x[:, 0]), x[:, 2 * k], x[:, 3 * k + 1]], 1)
@@ -66,12 +74,13 @@ try:  # SB3 wrapper
         """SB3 features extractor of :class:`NeighbourhoodEncoder` (shared by actor and
         critic unless SB3's ``share_features_extractor=False``)."""
 
-        def __init__(self, observation_space, dim: int = 32, features_dim: int = 64):
+        def __init__(self, observation_space, dim: int = 32, features_dim: int = 64,
+                     observation: str = "local"):  # fmt: skip
             from catomenv.envs.neighbourhood import check_layout
 
-            check_layout(observation_space.shape, "local", "the neighbourhood policy")
+            check_layout(observation_space.shape, observation, "the neighbourhood policy")
             super().__init__(observation_space, features_dim)
-            self.encoder = NeighbourhoodEncoder(dim, features_dim)
+            self.encoder = NeighbourhoodEncoder(dim, features_dim, observation)
 
         def forward(self, observations: torch.Tensor) -> torch.Tensor:
             return self.encoder(observations)
@@ -80,35 +89,53 @@ except ImportError:  # pragma: no cover - SB3 is an extra
     NeighbourhoodExtractor = None
 
 
-def policy_kwargs(arch: str, log_std_init: float = -2.0) -> dict:
+def policy_kwargs(arch: str, log_std_init: float = -2.0, observation: str = "local") -> dict:
     """SB3 ``policy_kwargs`` of ``arch`` ("mlp" | "neighbourhood"); exploration around
-    the paper's rule (the zero action) as the RL benchmark (std e^-2)."""
+    the paper's rule (the zero action) as the RL benchmark (std e^-2). The neighbourhood
+    encoder reads ``observation`` ("local" | "local_progress"); the MLP any mode."""
     from catomenv.validation import check_choice
 
     check_choice("arch", arch, tuple(ARCHS))
     if arch == "mlp":
         return {"net_arch": [64, 64], "log_std_init": log_std_init}
+    fx = {"dim": 32, "features_dim": 64}
+    if check_choice("observation", observation, NEIGHBOURHOOD_OBSERVATIONS) != "local":
+        fx["observation"] = observation  # "local" models keep their saved kwargs
     return {"features_extractor_class": NeighbourhoodExtractor,
-            "features_extractor_kwargs": {"dim": 32, "features_dim": 64},
-            "net_arch": [64], "log_std_init": log_std_init}  # fmt: skip
+            "features_extractor_kwargs": fx, "net_arch": [64],
+            "log_std_init": log_std_init}  # fmt: skip
 
 
-def register_rllib() -> str:  # pragma: no cover - needs the rllib extra
-    """Register the neighbourhood encoder with RLlib's model catalog (new API stack: a
-    ``TorchRLModule`` whose encoder is :class:`NeighbourhoodEncoder`); returns the class
-    path to put in ``RLModuleSpec(module_class=...)``. Needs ``catomenv[rllib]``."""
+def _rllib_module_class():  # pragma: no cover - needs the rllib extra
+    """The RLlib (new API stack) PPO RLModule of the neighbourhood encoder, built on first
+    use (RLlib is an extra); ``agents.percatom.NeighbourhoodPPOModule`` resolves to it in
+    any process (module ``__getattr__``), so env runners unpickle it by name."""
+    cls = globals().get("_NeighbourhoodPPOModule")
+    if cls is not None:
+        return cls
     try:
-        from ray.rllib.algorithms.ppo.torch.ppo_torch_rl_module import PPOTorchRLModule
         from ray.rllib.core.columns import Columns
+        from ray.rllib.core.rl_module.apis.value_function_api import ValueFunctionAPI
+        from ray.rllib.core.rl_module.torch import TorchRLModule
     except ImportError as exc:
-        raise ImportError("register_rllib needs RLlib: pip install 'catomenv[rllib]'") from exc
+        raise ImportError("the RLlib neighbourhood module needs RLlib: "
+                          "pip install 'catomenv[rllib]'") from exc  # fmt: skip
 
-    class NeighbourhoodPPOModule(PPOTorchRLModule):
-        """PPO RLModule with the neighbourhood encoder in front of its heads."""
+    class NeighbourhoodPPOModule(TorchRLModule, ValueFunctionAPI):
+        """PPO RLModule: :class:`NeighbourhoodEncoder` (``model_config``: ``observation``
+        "local" | "local_progress", ``dim``, ``features_dim``), a linear policy head (mean
+        and log std of the diagonal Gaussian of the (u_tau, u_rec) action, RLlib's
+        default distribution of a Box) and a linear value head on the same features;
+        the same forward pass for inference, exploration and training."""
 
         def setup(self):
-            super().setup()
-            self.nb = NeighbourhoodEncoder()
+            mc = dict(self.model_config or {})
+            obs = mc.get("observation", "local")
+            from catomenv.envs.neighbourhood import check_layout
+
+            check_layout(self.observation_space.shape, obs, "the neighbourhood RLModule")
+            self.nb = NeighbourhoodEncoder(int(mc.get("dim", 32)),
+                                           int(mc.get("features_dim", 64)), obs)
             self.pi_head = nn.Linear(self.nb.features_dim, 2 * self.action_space.shape[0])
             self.vf_head = nn.Linear(self.nb.features_dim, 1)
 
@@ -116,13 +143,47 @@ def register_rllib() -> str:  # pragma: no cover - needs the rllib extra
             h = self.nb(batch[Columns.OBS])
             return {Columns.ACTION_DIST_INPUTS: self.pi_head(h), Columns.EMBEDDINGS: h}
 
+        def _forward_train(self, batch, **kwargs):
+            return self._forward(batch, **kwargs)
+
         def compute_values(self, batch, embeddings=None):
             h = self.nb(batch[Columns.OBS]) if embeddings is None else embeddings
             return self.vf_head(h).squeeze(-1)
 
-    globals()["NeighbourhoodPPOModule"] = NeighbourhoodPPOModule
+    NeighbourhoodPPOModule.__module__ = __name__
+    NeighbourhoodPPOModule.__qualname__ = "NeighbourhoodPPOModule"
+    globals()["_NeighbourhoodPPOModule"] = NeighbourhoodPPOModule
+    return NeighbourhoodPPOModule
+
+
+def __getattr__(name):
+    if name == "NeighbourhoodPPOModule":
+        return _rllib_module_class()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def rllib_module_spec(observation: str = "local", dim: int = 32, features_dim: int = 64):
+    """The ``RLModuleSpec`` of the neighbourhood PPO module for RLlib (new API stack), to
+    pass as ``rl_module_spec`` of :func:`catomenv.integrations.rllib.algo_config` (with
+    ``multi_agent=True`` it becomes the shared policy's). Needs ``catomenv[rllib]``."""
+    from ray.rllib.core.rl_module.rl_module import RLModuleSpec
+
+    from catomenv.validation import check_choice
+
+    check_choice("observation", observation, NEIGHBOURHOOD_OBSERVATIONS)
+    return RLModuleSpec(module_class=_rllib_module_class(),
+                        model_config={"observation": observation, "dim": dim,
+                                      "features_dim": features_dim})  # fmt: skip
+
+
+def register_rllib() -> str:
+    """The class path of the neighbourhood PPO RLModule (``RLModuleSpec(module_class=...)``);
+    kept for callers of earlier versions, :func:`rllib_module_spec` gives the whole spec.
+    Needs ``catomenv[rllib]``."""
+    _rllib_module_class()
     return f"{__name__}.NeighbourhoodPPOModule"
 
 
-__all__ = ["ARCHS", "NeighbourhoodEncoder", "NeighbourhoodExtractor", "policy_kwargs",
+__all__ = ["ARCHS", "NEIGHBOURHOOD_OBSERVATIONS", "NeighbourhoodEncoder",
+           "NeighbourhoodExtractor", "policy_kwargs", "rllib_module_spec",
            "register_rllib"]  # fmt: skip

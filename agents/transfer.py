@@ -3,7 +3,9 @@
 One parameter-shared policy per catom (:mod:`agents.percatom`) is trained at a small size
 and run at any size; the benchmark compares it with the paper's fixed rule, with the same
 architecture trained at the target size (same budget of agent steps) and with curriculum
-training (the size grown during training), and evaluates it with failed modules.
+training (the size grown during training) or sizes drawn at random during training
+(``sampling``, :func:`train_run`), and evaluates it with failed modules. Observation
+layouts: ``"local"`` and ``"local_progress"`` (:mod:`catomenv.envs.neighbourhood`).
 
 Usage::
 
@@ -42,7 +44,7 @@ import yaml
 from catomenv.errors import ConfigError
 
 #: run kinds of a task in the config (see configs/transfer.yaml)
-RUN_KEYS = ("arch", "sizes", "failed_modules", "observation")
+RUN_KEYS = ("arch", "sizes", "failed_modules", "observation", "sampling")
 
 
 # --- envs ---------------------------------------------------------------------------------
@@ -180,14 +182,102 @@ def _new_buffer(model):
         **(model.rollout_buffer_kwargs or {}))  # fmt: skip
 
 
+#: how a run with several ``sizes`` draws them (see :func:`train_run`)
+SAMPLINGS = ("curriculum", "random", "mixed")
+
+
+class ConcatRowsVecEnv:
+    """SB3 VecEnv of the rows of several per-catom vec envs side by side (one per size):
+    every step steps all of them, rows in order. All must have the same per-agent spaces
+    (any local mode does, whatever the size). ``seed(s)``: sub env ``k`` seeded
+    ``s + 1000 k`` (its copies ``s + 1000 k + c``)."""
+
+    def __new__(cls, venvs):
+        from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+        class _Concat(VecEnv):
+            def __init__(self, venvs):
+                self.venvs = list(venvs)
+                sp = self.venvs[0].observation_space
+                for v in self.venvs[1:]:
+                    if v.observation_space.shape != sp.shape:
+                        raise ConfigError("ConcatRowsVecEnv: per-agent observation shapes "
+                                          f"differ ({sp.shape} vs "
+                                          f"{v.observation_space.shape})")  # fmt: skip
+                self.counts = [v.num_envs for v in self.venvs]
+                self.cuts = np.cumsum(self.counts)[:-1]
+                super().__init__(sum(self.counts), sp, self.venvs[0].action_space)
+
+            def reset(self):
+                obs = [v.reset() for v in self.venvs]
+                self.reset_infos = [i for v in self.venvs for i in v.reset_infos]
+                return np.concatenate(obs)
+
+            def seed(self, seed=None):
+                return [x for k, v in enumerate(self.venvs)
+                        for x in v.seed(None if seed is None else seed + 1000 * k)]
+
+            def step_async(self, actions):
+                for v, a in zip(self.venvs, np.split(np.asarray(actions), self.cuts)):
+                    v.step_async(a)
+
+            def step_wait(self):
+                out = [v.step_wait() for v in self.venvs]
+                self.reset_infos = [i for v in self.venvs for i in v.reset_infos]
+                return (np.concatenate([o[0] for o in out]),
+                        np.concatenate([o[1] for o in out]),
+                        np.concatenate([o[2] for o in out]),
+                        [i for o in out for i in o[3]])  # fmt: skip
+
+            def close(self):
+                for v in self.venvs:
+                    v.close()
+
+            def get_attr(self, name, indices=None):
+                vals = [x for v in self.venvs for x in v.get_attr(name)]
+                return vals if indices is None else [vals[i] for i in self._get_indices(indices)]
+
+            def set_attr(self, name, value, indices=None):
+                for v in self.venvs:
+                    v.set_attr(name, value)
+
+            def env_method(self, name, *args, indices=None, **kwargs):
+                vals = [x for v in self.venvs for x in v.env_method(name, *args, **kwargs)]
+                return vals if indices is None else [vals[i] for i in self._get_indices(indices)]
+
+            def env_is_wrapped(self, wrapper_class, indices=None):
+                vals = [x for v in self.venvs for x in v.env_is_wrapped(wrapper_class)]
+                return vals if indices is None else [vals[i] for i in self._get_indices(indices)]
+
+            def get_images(self):
+                return []
+
+        return _Concat(venvs)
+
+
 def train_run(task: dict, run: dict, seed: int, train: dict, path: str,
               progress=print) -> dict:  # fmt: skip
-    """Train one per-catom PPO (``run``: arch, sizes, failed_modules) for
-    ``train["agent_steps"]`` agent steps (split equally over the curriculum ``sizes``);
-    save ``path`` and its sidecar."""
+    """Train one per-catom PPO (``run``: arch, sizes, failed_modules, observation,
+    sampling; n_steps overrides the config's PPO rollout length per copy) for
+    ``train["agent_steps"]`` agent steps (``run["agent_steps"]`` if given); save ``path``
+    and its sidecar. Several ``sizes`` are drawn by ``run["sampling"]``:
+
+    * ``"curriculum"`` (default): one after the other, the budget split equally;
+    * ``"random"``: every PPO rollout (``n_steps`` env steps, a fresh reset of every copy:
+      2 pump episodes at the defaults) draws its size uniformly from ``sizes``
+      (``numpy.random.default_rng(seed)``), until the budget is spent; SB3 needs one row
+      count within a rollout, so the draw is per rollout rather than per reset;
+      ``failed_modules`` may then be a list of fractions, one drawn per rollout too (the
+      modules that fail drawn at every reset, as the env option does);
+    * ``"mixed"``: one vec env holding copies of every size side by side
+      (:class:`ConcatRowsVecEnv`; ``round(rows / n)`` copies, at least 1, per size), so
+      every rollout and minibatch mixes the sizes; each copy keeps its size.
+    """
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.utils import set_random_seed
+
+    from catomenv.validation import check_choice
 
     from . import percatom
 
@@ -195,42 +285,102 @@ def train_run(task: dict, run: dict, seed: int, train: dict, path: str,
     set_random_seed(seed)
     arch = run.get("arch", "neighbourhood")
     obs_mode = run.get("observation") or percatom.ARCHS[arch] or "local"
+    sampling = check_choice("sampling", run.get("sampling") or "curriculum", SAMPLINGS)
     sizes = list(run["sizes"])
     total = int(run.get("agent_steps", train["agent_steps"]))
-    per = total // len(sizes)
+    n_steps = int(run.get("n_steps", train["n_steps"]))  # env steps per copy and rollout
     t0 = time.perf_counter()
-    model, env_steps, kw = None, 0, None
-    for k, size in enumerate(sizes):
+    state = {"model": None, "env_steps": 0}
+
+    fails = run.get("failed_modules")
+    fracs = list(fails) if isinstance(fails, (list, tuple)) else None
+    if fracs is not None and sampling != "random":
+        raise ConfigError(f"run {run['name']}: failed_modules = {fails} (a list of fractions "
+                          "drawn per rollout) needs sampling: random")  # fmt: skip
+
+    def kw_of(size, frac=None if fracs else fails):
         kw = {**task["env_kwargs"], task["size_key"]: size, "observation": obs_mode}
-        if run.get("failed_modules") is not None:
-            kw["failed_modules"] = run["failed_modules"]
+        if frac:  # None or 0: no failed modules
+            kw["failed_modules"] = frac
+        return kw
+
+    def venv_of(size, env_seed, frac=None if fracs else fails):
+        kw = kw_of(size, frac)
         n = n_active_of(task["scene"], kw)
         copies = max(1, round(train["rows"] / n))
-        venv = make_train_venv(task["scene"], kw, copies, seed + 1000 * k)
+        return make_train_venv(task["scene"], kw, copies, env_seed), n, copies
+
+    def fit(venv, steps, copies_of_row):
+        model = state["model"]
         if model is None:
             model = PPO("MlpPolicy", venv, seed=seed, verbose=0, device="cpu",
-                        policy_kwargs=percatom.policy_kwargs(arch),
-                        n_steps=train["n_steps"], batch_size=train["batch_size"],
+                        policy_kwargs=percatom.policy_kwargs(arch, observation=obs_mode),
+                        n_steps=n_steps, batch_size=train["batch_size"],
                         n_epochs=train["n_epochs"], learning_rate=train["learning_rate"],
                         gamma=train["gamma"], ent_coef=0.0)  # fmt: skip
-        else:  # a new size: another row count (SB3's set_env wants the old one)
+            state["model"] = model
+        else:  # another row count (SB3's set_env wants the old one)
             model.n_envs = venv.num_envs
             model.set_env(venv)
             _new_buffer(model)
         before = model.num_timesteps
-        model.learn(total_timesteps=per, reset_num_timesteps=False)
-        env_steps += (model.num_timesteps - before) // venv.num_envs * copies
-        progress(f"    {task['name']} {run['name']} s{seed}: size {size} ({n} agents, "
-                 f"{copies} copies) {model.num_timesteps} agent steps, "
+        model.learn(total_timesteps=steps, reset_num_timesteps=False)
+        state["env_steps"] += (model.num_timesteps - before) // venv.num_envs * copies_of_row
+        return model
+
+    if sampling == "mixed":
+        from stable_baselines3.common.vec_env import VecMonitor
+
+        parts = [venv_of(size, seed + 1000 * k) for k, size in enumerate(sizes)]
+        venv = VecMonitor(ConcatRowsVecEnv([p[0].venv for p in parts]))
+        venv.seed(seed)
+        # env steps: copies of all sizes step together
+        model = fit(venv, total, sum(p[2] for p in parts))
+        progress(f"    {task['name']} {run['name']} s{seed}: mixed sizes {sizes} "
+                 f"({venv.num_envs} rows) {model.num_timesteps} agent steps, "
                  f"{time.perf_counter() - t0:.0f} s")  # fmt: skip
         venv.close()
+    elif sampling == "random":
+        rng = np.random.default_rng(seed)
+        venvs, k = {}, 0
+        while state["model"] is None or state["model"].num_timesteps < total:
+            size = sizes[int(rng.integers(len(sizes)))]
+            frac = fracs[int(rng.integers(len(fracs)))] if fracs else fails
+            if (size, frac) not in venvs:
+                venvs[size, frac] = venv_of(size, seed + 1000 * (sizes.index(size)), frac)
+            venv, n, copies = venvs[size, frac]
+            venv.seed(seed + 1000 * sizes.index(size) + 100000 * k)
+            fit(venv, n_steps * venv.num_envs, copies)
+            k += 1
+        model = state["model"]
+        progress(f"    {task['name']} {run['name']} s{seed}: random sizes {sizes}"
+                 + (f", failed fractions {fracs}" if fracs else "") + f", {k} "
+                 f"rollouts, {model.num_timesteps} agent steps, "
+                 f"{time.perf_counter() - t0:.0f} s")  # fmt: skip
+        for v in venvs.values():
+            v[0].close()
+    else:
+        per = total // len(sizes)
+        for k, size in enumerate(sizes):
+            venv, n, copies = venv_of(size, seed + 1000 * k)
+            model = fit(venv, per, copies)
+            progress(f"    {task['name']} {run['name']} s{seed}: size {size} ({n} agents, "
+                     f"{copies} copies) {model.num_timesteps} agent steps, "
+                     f"{time.perf_counter() - t0:.0f} s")  # fmt: skip
+            venv.close()
+    model, kw = state["model"], kw_of(sizes[-1])
     os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
     slim_save(model, path)
     meta = {"scene": task["scene"], "env_kwargs": {k: v for k, v in kw.items()
                                                     if k != "observation"},
             "observation": obs_mode, "arch": arch, "sizes": sizes, "seed": seed,
             "task": task["name"], "run": run["name"], "agent_steps": int(model.num_timesteps),
-            "env_steps": int(env_steps), "wall_s": time.perf_counter() - t0}  # fmt: skip
+            "env_steps": int(state["env_steps"]),
+            "wall_s": time.perf_counter() - t0}  # fmt: skip
+    if len(sizes) > 1 or fracs:
+        meta["sampling"] = sampling
+    if fracs:
+        meta["failed_modules_drawn"] = fracs
     with open(path[:-4] + ".json", "w") as fh:
         json.dump(meta, fh, indent=1)
     return meta
@@ -274,14 +424,22 @@ def load_config(path: str) -> dict:
         check_keys(f"{path}: task {t.get('name')}", t,
                    ("name", "scene", "size_key", "env_kwargs", "eval_sizes", "runs",
                     "transfer", "at_size", "failures", "why", "shipped",
-                    "reference"))  # fmt: skip
+                    "reference", "plot"))  # fmt: skip
         if t["name"] in names:
             raise ConfigError(f"{path}: task name {t['name']!r} twice")
         names.add(t["name"])
         for r in t["runs"]:
             check_keys(f"{path}: {t['name']} run {r.get('name')}", r,
                        ("name", "arch", "sizes", "failed_modules", "observation",
-                        "agent_steps", "seeds"))  # fmt: skip
+                        "agent_steps", "seeds", "sampling", "n_steps"))  # fmt: skip
+            if r.get("sampling") is not None:
+                from catomenv.validation import check_choice
+
+                check_choice(f"{t['name']} run {r['name']}: sampling", r["sampling"],
+                             SAMPLINGS)  # fmt: skip
+            if isinstance(r.get("failed_modules"), list) and r.get("sampling") != "random":
+                raise ConfigError(f"{path}: {t['name']} run {r['name']}: failed_modules as "
+                                  "a list needs sampling: random")  # fmt: skip
     return cfg
 
 
@@ -313,7 +471,8 @@ def bench_task(cfg: dict, task: dict, do_train: bool, progress=print) -> dict:
            "env_kwargs": task["env_kwargs"], "why": task.get("why", ""), "sizes": {},
            "failures": {}, "runs": {n: {k: r.get(k) for k in ("arch", "sizes",
                                                                "failed_modules",
-                                                               "observation", "agent_steps")}
+                                                               "observation", "agent_steps",
+                                                               "sampling", "n_steps")}
                                     for n, r in runs.items()}}  # fmt: skip
 
     def model_of(p):
@@ -485,16 +644,22 @@ def _f(x, nd=2):
 
 
 def report_markdown(cfg: dict, doc: dict) -> str:
-    from catomenv.envs.neighbourhood import LOCAL_FEATURE_DOC
+    from catomenv.envs.neighbourhood import LOCAL_FEATURE_DOC, PROGRESS_FEATURE_DOC
 
     L = [f"# {cfg.get('title', 'Per-catom policies: size transfer and failed modules')}", ""]
     if cfg.get("intro"):
         L += [cfg["intro"].strip(), ""]
     if cfg.get("findings"):
         L += ["## Findings", "", cfg["findings"].strip(), ""]
-    L += ["## Targets", "", "Computed from the tables below (mean over seeds).", "",
-          "| task | run | beats the rule at every size | sizes where it does not | "
-          "retention by size (vs the at-size runs) |", "|---|---|---|---|---|"]
+    L += ["## Targets", "", "Computed from the tables below (mean over seeds). Retention "
+          "at size N = (R - R_rule) / (R_atN - R_rule) against the same architecture trained "
+          "at N: *equal agent steps* pairs a run with the at-size run of the same agent steps "
+          "(the same compute and the same number of PPO gradient steps; the at-size run then "
+          "has n_small/N of the episodes); *more agent steps* with the at-size runs given "
+          "more (the `-env` runs: the small run's episodes, N/n_small x its agent steps).",
+          "", "| task | run (agent steps) | beats the rule at every size | sizes where it "
+          "does not | retention at equal agent steps | retention vs at-size runs with more "
+          "agent steps |", "|---|---|---|---|---|---|"]  # fmt: skip
     for t in doc["tasks"]:
         for name in _transfer_names(cfg, t["name"]):
             bad, seen = [], 0
@@ -505,14 +670,16 @@ def report_markdown(cfg: dict, doc: dict) -> str:
                 seen += 1
                 if not v["return"]["mean"] > row["rule"]:
                     bad.append(size)
-            ret = "; ".join(f"{size}: " + ", ".join(f"{k.split('/')[1]} {_f(x)}" for k, x in
-                                                     row.get("retention", {}).items()
-                                                     if k.split("/")[0] == name and x is not None)
-                            for size, row in t["sizes"].items()
-                            if any(k.split("/")[0] == name and x is not None
-                                   for k, x in row.get("retention", {}).items()))  # fmt: skip
-            L.append(f"| {t['name']} | {name} | {'yes' if seen and not bad else 'no'} | "
-                     f"{', '.join(bad) or '-'} | {ret or '-'} |")
+            cols = []
+            for want in ("equal", "more"):
+                cols.append("; ".join(
+                    f"{size}: {k.split('/')[1]} {_f(x)}" for size, row in t["sizes"].items()
+                    for k, x in row.get("retention", {}).items()
+                    if k.split("/")[0] == name and x is not None
+                    and _budget(row, k) == want) or "-")  # fmt: skip
+            L.append(f"| {t['name']} | {name} ({_k(_steps(cfg, t, name))}) | "
+                     f"{('yes' if not bad else 'no') if seen else '-'} | {', '.join(bad) or '-'} | "
+                     f"{cols[0]} | {cols[1]} |")  # fmt: skip
         fails = t.get("failures") or {}
         for name in sorted({k for row in fails.values() for k in row["runs"]}):
             bad = [key for key, row in fails.items() if key.split("/")[1] != "0.0"
@@ -520,7 +687,7 @@ def report_markdown(cfg: dict, doc: dict) -> str:
                    and not row["runs"][name]["return"]["mean"] > row["rule"]["return"]]
             L.append(f"| {t['name']} | {name} with failures | "
                      f"{'yes' if not bad else 'no'} (every size / fraction) | "
-                     f"{', '.join(bad) or '-'} | - |")
+                     f"{', '.join(bad) or '-'} | - | - |")
     L.append("")
     for t in doc["tasks"]:
         L += [f"## {t['name']}", "", f"Scene `{t['scene']}`, env kwargs `{t['env_kwargs']}`, "
@@ -529,11 +696,10 @@ def report_markdown(cfg: dict, doc: dict) -> str:
               ""]
         names = sorted({k for row in t["sizes"].values() for k in row["runs"]},
                        key=lambda k: list(t["runs"]).index(k))  # fmt: skip
-        L += ["Return per episode (mean ± std over seeds, one deterministic episode each); "
-              "retention = (R - R_rule) / (R_at_size - R_rule) against the run trained at "
-              "that size.", ""]  # fmt: skip
-        L += [f"| {t['size_key']} | n | rule | " + " | ".join(names) + " | retention |",
-              "|---|---|---|" + "---|" * len(names) + "---|"]
+        L += ["Return per episode (mean ± std over seeds, one deterministic episode "
+              "each).", ""]  # fmt: skip
+        L += [f"| {t['size_key']} | n | rule | " + " | ".join(names) + " |",
+              "|---|---|---|" + "---|" * len(names)]
         for size, row in t["sizes"].items():
             cells = []
             for k in names:
@@ -541,8 +707,9 @@ def report_markdown(cfg: dict, doc: dict) -> str:
                 cells.append("-" if v is None else
                              f"{v['return']['mean']:.2f} ± {v['return']['std']:.2f}")  # fmt: skip
             L.append(f"| {size} | {row.get('n_active', '-')} | {_f(row['rule'])} | "
-                     + " | ".join(cells) + f" | {_retention_cell(t, row)} |")
+                     + " | ".join(cells) + " |")
         L.append("")
+        L += _retention_table(cfg, t)
         refs = [(size, row["reference"]) for size, row in t["sizes"].items()
                 if row.get("reference")]  # fmt: skip
         for size, ref in refs:
@@ -596,8 +763,12 @@ def report_markdown(cfg: dict, doc: dict) -> str:
           "(catomenv/envs/neighbourhood.py), per entry what a real catom needs to sense or "
           "communicate:", "", "| entry | sensing / communication |", "|---|---|"]
     L += [f"| {k} | {v} |" for k, v in LOCAL_FEATURE_DOC.items()]
+    L += ["", "`observation=\"local_progress\"`: the same 39 entries, then (a model of "
+          "either mode is refused in the other, naming the mode it was trained with):", "",
+          "| entry | sensing / communication |", "|---|---|"]  # fmt: skip
+    L += [f"| {k} | {v} |" for k, v in PROGRESS_FEATURE_DOC.items()]
     L += ["", "## Reproduce", "", "Train the missing models (one at a time, ~3k agent "
-          "steps/s per core on the analytic env; all of them: ~45 min of one core here), "
+          "steps/s per core on the analytic env; all of them: ~2 h of one core here), "
           "evaluate, then the DEM rows (a few minutes) and this page:", "", "```",
           "python -m agents.transfer bench configs/transfer.yaml --train --skip-dem",
           "python -m agents.transfer bench configs/transfer.yaml --dem-only",
@@ -620,18 +791,73 @@ def _run_text(t, name, r) -> str:
     out = (f"`{name}` = {r['arch']} (observation {obs}) trained at {t['size_key']} = "
            f"{'/'.join(map(str, r['sizes']))}")  # fmt: skip
     if len(r["sizes"]) > 1:
-        out += " (curriculum, equal budget per size)"
+        out += {"random": " (size drawn at random per PPO rollout)",
+                "mixed": " (every size side by side in each rollout)"}.get(
+            r.get("sampling"), " (curriculum, equal budget per size)")
     if r.get("agent_steps"):
         out += f", {r['agent_steps']} agent steps"
-    if r.get("failed_modules"):
+    if r.get("n_steps"):
+        out += f", PPO rollouts of {r['n_steps']} env steps"
+    if isinstance(r.get("failed_modules"), list):
+        out += (", trained with failed_modules drawn per rollout from "
+                f"{r['failed_modules']}")  # fmt: skip
+    elif r.get("failed_modules"):
         out += f", trained with failed_modules = {r['failed_modules']}"
     if r.get("shipped"):
         out += f", shipped model {r['shipped']}"
     return out
 
 
-def _retention_cell(t, row) -> str:
-    return row.get("retention_text", "-")
+def _k(steps) -> str:
+    if steps is None:
+        return "?"
+    return f"{steps / 1e6:g}M" if steps >= 1e6 else f"{steps / 1e3:g}k"
+
+
+def _steps(cfg: dict, t: dict, name: str):
+    """Agent steps of run ``name`` of result task ``t`` (None: a shipped or reference
+    model of another program)."""
+    r = (t.get("runs") or {}).get(name)
+    if r is None or r.get("shipped"):
+        return None
+    return int(r.get("agent_steps") or cfg["train"]["agent_steps"])
+
+
+def _budget(row: dict, key: str):
+    """"equal" | "more" | "less" (agent steps of the at-size run vs the transfer run's),
+    None if either is unknown."""
+    a, b = (row.get("retention_steps") or {}).get(key, (None, None))
+    if a is None or b is None:
+        return None
+    return "equal" if a == b else ("more" if b > a else "less")
+
+
+def _retention_table(cfg: dict, t: dict) -> list[str]:
+    """Per transfer run, its retention against every at-size run (bold: equal agent
+    steps)."""
+    cols = []
+    for size, row in t["sizes"].items():
+        for key in row.get("retention", {}):
+            ref = key.split("/")[1]
+            if (size, ref) not in cols:
+                cols.append((size, ref))
+    if not cols:
+        return []
+    names = [n for n in _transfer_names(cfg, t["name"]) if n in t["runs"]]
+    L = ["Retention = (R - R_rule) / (R_at_size - R_rule), mean returns; bold: the at-size "
+         "run has the transfer run's agent steps.", "",
+         "| run (agent steps) | " + " | ".join(
+             f"{t['size_key']} = {s} vs {ref} ({_k(_steps(cfg, t, ref))})"
+             for s, ref in cols) + " |", "|---|" + "---|" * len(cols)]  # fmt: skip
+    for name in names:
+        cells = []
+        for size, ref in cols:
+            row = t["sizes"][size]
+            x = row.get("retention", {}).get(f"{name}/{ref}")
+            b = _budget(row, f"{name}/{ref}")
+            cells.append("-" if x is None else (f"**{x:.2f}**" if b == "equal" else f"{x:.2f}"))
+        L.append(f"| {name} ({_k(_steps(cfg, t, name))}) | " + " | ".join(cells) + " |")
+    return L + [""]
 
 
 def annotate_retention(cfg: dict, doc: dict) -> None:
@@ -643,7 +869,7 @@ def annotate_retention(cfg: dict, doc: dict) -> None:
         at_size = {str(k): _as_list(v) for k, v in (task_cfg.get("at_size") or {}).items()}
         names = list(task_cfg["transfer"]) + [s["name"] for s in task_cfg.get("shipped") or []]
         for size, row in t["sizes"].items():
-            ret = {}
+            ret, steps = {}, {}
             for ref in at_size.get(size, []):
                 rat = row["runs"].get(ref, {}).get("return", {}).get("mean")
                 if ref in names:  # the training size itself
@@ -653,6 +879,7 @@ def annotate_retention(cfg: dict, doc: dict) -> None:
                     if v is None:
                         continue
                     ret[f"{name}/{ref}"] = retention(v["return"]["mean"], row["rule"], rat)
+                    steps[f"{name}/{ref}"] = (_steps(cfg, t, name), _steps(cfg, t, ref))
             ref = (task_cfg.get("reference") or {}).get(int(size))
             if ref is not None:
                 row["reference"] = ref
@@ -661,39 +888,41 @@ def annotate_retention(cfg: dict, doc: dict) -> None:
                     if v is not None:
                         ret[f"{name}/{ref['name']}"] = retention(v["return"]["mean"],
                                                                  row["rule"], ref["return"])
-            row["retention"] = ret
+            row["retention"], row["retention_steps"] = ret, steps
             row["retention_text"] = ", ".join(f"{k} {_f(v)}" for k, v in ret.items()
                                               if v is not None) or "-"  # fmt: skip
 
 
 def plot(cfg: dict, doc: dict) -> None:
-    """Left: retention of each transfer run against the at-size runs (solid: same env
-    steps, dashed: same agent steps) vs size / training size; right: R - R_rule."""
+    """Left: retention of each transfer run against the at-size runs (solid: equal agent
+    steps, dashed: at-size runs with more agent steps) vs size / the task's small training
+    size; right: R - R_rule."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6.5))
     k = 0
     for t in doc["tasks"]:
         names = [n for n in _transfer_names(cfg, t["name"]) if n in t["runs"]]
-        for name in names:
-            base = t["runs"][names[0]]["sizes"][0]  # the task's small training size
+        tc = next((x for x in cfg["tasks"] if x["name"] == t["name"]), {})
+        base = t["runs"][names[0]]["sizes"][0]  # the task's small training size
+        for name in [n for n in tc.get("plot", names) if n in t["runs"]]:
             c = f"C{k % 10}"
             k += 1
-            for env_ref, ls in ((True, "-"), (False, "--")):
+            for want, ls in (("equal", "-"), ("more", "--")):
                 xs, ys = [], []
                 for size, row in t["sizes"].items():
                     for key, v in row.get("retention", {}).items():
-                        run, ref = key.split("/")
-                        if run == name and v is not None and ref.endswith("-env") == env_ref:
+                        if key.split("/")[0] == name and v is not None \
+                                and _budget(row, key) == want:
                             xs.append(int(size) / base)
                             ys.append(v)
                 if xs:
                     axes[0].plot(xs, ys, ls, marker="o", c=c,
-                                 label=f"{t['name']} {name}" + ("" if env_ref else
-                                                                " (same agent steps)"))
+                                 label=f"{t['name']} {name}" + (
+                                     "" if want == "equal" else " (vs more agent steps)"))
             xs, ys = [], []
             for size, row in t["sizes"].items():
                 v = row["runs"].get(name)
@@ -705,6 +934,7 @@ def plot(cfg: dict, doc: dict) -> None:
     axes[0].axhline(0.7, ls=":", c="g", lw=0.8)
     axes[0].axhline(1.0, c="k", lw=0.5)
     axes[0].set(xscale="log", xlabel="size / training size", ylabel="retention",
+                ylim=(-0.5, 3.0),
                 title="retention vs the same architecture trained at size")  # fmt: skip
     axes[1].axhline(0.0, c="k", lw=0.8)
     axes[1].set(xscale="log", yscale="symlog", xlabel="size / training size",
@@ -712,7 +942,7 @@ def plot(cfg: dict, doc: dict) -> None:
                 title="gain over the fixed rule, zero-shot")  # fmt: skip
     for a in axes:
         if a.get_legend_handles_labels()[0]:
-            a.legend(fontsize=6)
+            a.legend(fontsize=6, loc="upper left", bbox_to_anchor=(0.0, -0.15), ncol=2)
     fig.tight_layout()
     fig.savefig(cfg["out_png"], dpi=110)
     plt.close(fig)

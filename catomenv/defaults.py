@@ -178,11 +178,17 @@ PROGRAM = {
     # implicit: scaled max-norm of the out-of-balance loads to reach (force over the mean
     # contact force, torque over mean force x radius), sub-increments per increment,
     # Newton iterations per sub-increment, halvings of a failing sub-increment before the
-    # fallback to the relaxation
+    # fallback to the relaxation. 8 halvings (pieces down to 1/256 of a sub-increment):
+    # the fallback's fast move then covers only the rest of the sub-increment from next
+    # to the event (a reconnection); with 1 it moved a module onto its new partners with
+    # an overlap that its new weak bonds keep as a self-stress, which locked the pump
+    # Nz = 4 (mu = 0.3) at its dead centre. Near mu-bar 8 halvings are nearer the rigid
+    # model than 1 on three of four pumps and farther on one; no setting converges on all
+    # four (the measured returns: docs/guides/fidelity.md)
     "implicit_tol": _real(1e-5, 0.0, 0.1, lo_open=True),
     "implicit_substeps": _int(1, 1, 10000),
     "implicit_max_iter": _int(12, 1, 10000),
-    "implicit_max_depth": _int(1, 0, 20),
+    "implicit_max_depth": _int(8, 0, 20),
     # the self-checking program (catomenv.measure.adaptive): relative force tolerance of
     # every point (0: the fixed program, no diagnostics); how many re-approaches of its
     # end state and then how many slower re-measurements a flagged point may get; and its
@@ -277,7 +283,7 @@ BOND_STRENGTH_ENV = WEAK_BOND_STRENGTH
 DEM_KWARGS = ("ks_ratio", "damping", "dt_safety", "mass", "creep_s0", "creep_steps",
               "creep_profile", "unbalanced_tol", "force_rtol", "speed",
               "max_relax_steps", "weak_strength", "solver", "implicit_tol",
-              "implicit_substeps")  # fmt: skip
+              "implicit_substeps", "implicit_max_depth")  # fmt: skip
 #: their defaults where they differ from MODULE, DEM and PROGRAM, per scene ("all": every
 #: scene). As the shipped scene configs: the smooth final approach and dt_safety = 0.8;
 #: square: creep_s0 = 10 and tolerances 1e-3 (the elastic frames' compliance, see
@@ -388,8 +394,9 @@ ENV = {
     "action_format": _choice("box", ("box", "dict")),
     # per-catom observation of the multi-agent views (catomenv.envs.neighbourhood):
     # "global" = own row + globals + position i/(n-1); "local" = own row, the neighbours'
-    # rows, the wall force where the module touches the wall (size-independent)
-    "observation": _choice("global", ("global", "local")),
+    # rows, the wall force where the module touches the wall (size-independent);
+    # "local_progress" = "local" + the stroke's progress Delta H / stroke
+    "observation": _choice("global", ("global", "local", "local_progress")),
     # failed modules: None (none), a fraction in [0, 1) drawn at every reset, or a list of
     # module indices in [0, n_active) (EnvOptions checks the list); a failed module
     # applies no torque and keeps ("hold") or releases ("release") its weak bond

@@ -11,6 +11,12 @@ intro: >
   Each task is one env id with kwargs; each row says why learning has room there (or why it
   should not). Every number below comes from the command at the end of this page; the DEM
   rows are one deterministic episode per scripted policy (the DEM env has no randomness).
+  DEM rows are re-checked by replaying each recorded action trajectory open loop: with the
+  converged relaxation program (each point refined from the env's history), the slow
+  relaxation program (the whole history 4x slower), the other fidelities and, where listed,
+  the implicit solver on finer loading paths (`implicit n=N`: N sub-increments per env
+  step). Near the wedging friction the column's passage through a dead centre depends on
+  the loading path; a gain that only the env's own path shows is the path's.
 seeds: 5
 models_dir: agents/models/rl-benchmark
 results_dir: docs/rl-benchmark
@@ -60,6 +66,79 @@ tasks:
     policies: [fixed, random, min-torque, greedy, ppo]
     train:
       ppo: {total_timesteps: 40000}
+  # --- the same two pump tasks in the DEM (rigid frames, implicit solver), with the models
+  # trained at the analytic fidelity above, run zero-shot (sim-to-sim)
+  - name: pump10-energy-dem
+    env_id: catomenv/PumpActuator
+    env_kwargs: {Nz: 10, mu: 0.04, task: push, w_energy: 0.8, fidelity: rigid-frames,
+                 solver: implicit}
+    models_from: pump10-energy
+    why: >
+      pump10-energy in the DEM (rigid frames: the pump's frames are kinematic, the modules
+      elastic spheres with friction and weak bonds), the policies trained at the analytic
+      fidelity run unchanged: does the energy saving survive the contact mechanics?
+    room: "yes: the rule ignores the energy cost (as at the analytic fidelity)"
+    policies: [fixed, release-pulse, ppo, sac]
+    recheck: true
+    recheck_substeps: [32, 128]
+    note: >
+      No training here: the five PPO models (and two SAC models) are pump10-energy's
+      (analytic, 40k / 15k env steps each), evaluated zero-shot in the DEM env. The re-checks: the converged and the slow
+      relaxation programs, the relaxation env's fixed increments, and the implicit solver
+      on finer loading paths (32 and 128 sub-increments per env step).
+  - name: pump10-lift-energy-dem
+    env_id: catomenv/PumpActuator
+    env_kwargs: {Nz: 10, mu: 0.04, task: lift, w_energy: 0.3, fidelity: rigid-frames,
+                 solver: implicit}
+    payload_per_module: 0.35
+    models_from: pump10-lift-energy
+    why: >
+      pump10-lift-energy in the DEM (rigid frames), the policies trained at the analytic
+      fidelity run unchanged.
+    room: "yes: the smallest torque that carries the payload costs less energy"
+    policies: [fixed, min-torque, ppo]
+    recheck: true
+    recheck_substeps: [32, 128]
+    note: >
+      No training here: the five PPO models are pump10-lift-energy's (analytic, 40k env
+      steps each), evaluated zero-shot in the DEM env; re-checks as pump10-energy-dem.
+  # --- and fine-tuned in the DEM: each seed's analytic model trained further on the DEM env
+  - name: pump10-energy-dem-ft
+    env_id: catomenv/PumpActuator
+    env_kwargs: {Nz: 10, mu: 0.04, task: push, w_energy: 0.8, fidelity: rigid-frames,
+                 solver: implicit}
+    why: >
+      pump10-energy-dem with each seed's analytic policy trained further in the DEM env:
+      what the contact mechanics add to the zero-shot policy.
+    room: "yes: the rule ignores the energy cost"
+    policies: [fixed, ppo]
+    train:
+      ppo: {total_timesteps: 10000, n_envs: 2, eval_every: 2500, checkpoint_every: 2500,
+            seeds: 5, init_from: pump10-energy}
+    recheck: true
+    recheck_substeps: [32, 128]
+    note: >
+      PPO: each seed's pump10-energy model (analytic, 40k env steps) trained 10k env steps
+      more in the DEM env (implicit solver, two env copies), its hyperparameters kept.
+      Re-checks as pump10-energy-dem.
+  - name: pump10-energy-dem-scratch
+    env_id: catomenv/PumpActuator
+    env_kwargs: {Nz: 10, mu: 0.04, task: push, w_energy: 0.8, fidelity: rigid-frames,
+                 solver: implicit}
+    why: >
+      pump10-energy-dem trained from scratch in the DEM env (the benchmark's PPO settings,
+      exploration around the rule), at the budget a session affords.
+    room: "yes: the rule ignores the energy cost"
+    policies: [fixed, ppo]
+    train:
+      ppo: {total_timesteps: 20000, n_envs: 2, eval_every: 2500, checkpoint_every: 5000,
+            seeds: 2}
+    recheck: true
+    recheck_substeps: [32, 128]
+    note: >
+      PPO from scratch in the DEM env (implicit solver, two env copies), 2 seeds x 20k env
+      steps: half the analytic pump10-energy run's 40k, about 6 min per seed here.
+      Re-checks as pump10-energy-dem.
   - name: square8x2-lift-energy
     env_id: catomenv/SquareActuator
     env_kwargs: {Nz: 8, Nx: 2, mu: 0.1, task: lift, w_energy: 0.3}
@@ -95,10 +174,12 @@ tasks:
   - name: pump4-rigid-frames-mu0.3
     env_id: catomenv/PumpActuator
     env_kwargs: {Nz: 4, mu: 0.3, task: push, w_energy: 0.0, fidelity: rigid-frames,
-                 solver: implicit}
+                 solver: implicit,
+                 implicit_max_depth: 1}
     why: >
-      DEM with rigid frames, friction 0.3 (near mu-bar = 0.316): the fixed rule loses force
-      to friction locks that a different reconnection timing avoids.
+      DEM with rigid frames, friction 0.3 (near mu-bar = 0.316): in the env (implicit
+      solver, one sub-increment per step) and in the relaxation program the fixed rule
+      locks at the straight column; a different reconnection timing avoids the lock.
     room: "yes, if the gain survives the converged program"
     policies: [fixed, release-pulse, greedy, ppo, sac]
     seeds: 1
@@ -107,14 +188,24 @@ tasks:
             seeds: 5, algo_kwargs: {n_steps: 128, batch_size: 128}}
       sac: {total_timesteps: 20000, eval_every: 5000, checkpoint_every: 5000, seeds: 2}
     recheck: true
+    recheck_substeps: [128, 512, {n: 1, depth: 8}]
     note: >
       For the pump, rigid-frames and elastic are the same DEM model (the pump's frames are
       kinematic in the scene builder already; rigid-frames only drops kinematic-kinematic
       rows, catomenv.fidelity.rigid_frames), so their re-check rows agree bit for bit by
-      construction; the informative re-checks are the converged program, the slow program
-      (the whole history 4x slower: the fixed rule's lock at the dead centre is milder
-      there) and the rigid analytic model. Env and training on the implicit solver; PPO 5
-      seeds x 100k env steps.
+      construction. Env and training on the implicit solver with one halving of a failing
+      sub-increment before the relaxation fallback (implicit_max_depth: 1, the solver's
+      default when they were trained); PPO 5 seeds x 100k env steps. The decisive
+      re-checks are the implicit solver on a finer loading path (128 and 512
+      sub-increments per env step) and with the solver's current default of 8 halvings
+      (n=1 depth=8): there the fixed rule passes the straight column as the rigid model
+      does (41.9; below mu-bar the column cannot wedge, Appendix). The lock of the env's
+      path came from a self-stress that the fallback's fast move left in the new weak
+      bonds at the reconnection before it; the relaxation program leaves the same one at
+      1-64x its speed (the converged and slow rows inherit it), so it is the program's,
+      not the mechanism's. Trained trajectories still differ between 128 and 512 sub-increments
+      by up to a few tau/r (their reconnection timing sets the branch taken at the dead
+      centre).
   - name: pump10-elastic-mu0.2
     env_id: catomenv/PumpActuator
     env_kwargs: {Nz: 10, mu: 0.2, task: push, w_energy: 0.0, fidelity: elastic}
@@ -175,12 +266,13 @@ tasks:
   - name: pump4-rigid-frames-mu0.3-lift
     env_id: catomenv/PumpActuator
     env_kwargs: {Nz: 4, mu: 0.3, task: lift, w_energy: 0.0, fidelity: rigid-frames,
-                 solver: implicit}
+                 solver: implicit,
+                 implicit_max_depth: 1}
     why: >
       The DEM pump lift above mu = 0.2: rigid frames, friction 0.3 (near mu-bar = 0.316),
       lifting the env's default payload (0.8 x the rigid model's capacity of the paper's
-      rule over the stroke). The fixed rule loses force to friction locks in the DEM
-      (its push twin collapses at 39 of 64 steps); under a payload a lock stalls the lift.
+      rule over the stroke). In the env (implicit solver, one sub-increment per step) the
+      fixed rule locks at the straight column and stalls the lift.
     room: "yes, if the gain survives the converged program and the rigid model"
     policies: [fixed, release-pulse, min-torque, greedy, ppo, sac]
     seeds: 1
@@ -189,14 +281,17 @@ tasks:
             seeds: 5, algo_kwargs: {n_steps: 128, batch_size: 128}}
       sac: {total_timesteps: 20000, eval_every: 5000, checkpoint_every: 5000, seeds: 2}
     recheck: true
+    recheck_substeps: [128, 512, {n: 1, depth: 8}]
     note: >
       For the pump, rigid-frames and elastic are the same DEM model (the pump's frames are
       kinematic in the scene builder already), so their re-check rows agree bit for bit by
-      construction; the informative re-checks are the converged program, the slow program
-      and the rigid analytic model. Env and training on the implicit solver; PPO 5 seeds x
-      100k env steps. min-torque and the one-step greedy look-ahead follow the fixed rule
-      into its collapse (not visible one step ahead). Under the slow program (the whole
-      history 4x slower) the fixed rule does not collapse and lifts the whole stroke.
+      construction. Env and training on the implicit solver with implicit_max_depth: 1 (as
+      pump4-rigid-frames-mu0.3); PPO 5 seeds x 100k env steps. min-torque and the one-step
+      greedy look-ahead follow the fixed rule into the env's lock. On a finer loading path
+      (the implicit solver with 128 and 512 sub-increments per env step) and with the
+      solver's current 8 halvings (n=1 depth=8) the fixed rule does not lock and lifts the whole stroke (the largest
+      return the task has), as do the five PPO seeds: the lock, and the room it left, was
+      the coarse path's.
   # --- multi-agent (PettingZoo parallel view): one agent per active catom, local
   # observations (its module row, the globals, its position in the module order), one
   # parameter-shared PPO policy; evaluated in the Gymnasium env, so the return is the shared
@@ -217,6 +312,24 @@ tasks:
       # env (scene) steps; SB3 sees n_agents rows per env step
       ppo: {total_timesteps: 40000, n_envs: 2, eval_every: 2000, checkpoint_every: 10000,
             algo_kwargs: {n_steps: 128, batch_size: 256}}
+  - name: pump6-energy-multiagent-dem
+    env_id: catomenv/PumpActuator
+    env_kwargs: {Nz: 6, mu: 0.04, task: push, w_energy: 0.8, fidelity: rigid-frames,
+                 solver: implicit}
+    multiagent: true
+    models_from: pump6-energy-multiagent
+    why: >
+      pump6-energy-multiagent in the DEM (rigid frames, implicit solver): the shared
+      per-module policy trained at the analytic fidelity, run unchanged on every module.
+    room: "yes: the rule ignores the energy cost"
+    policies: [fixed, ppo]
+    seeds: 5
+    recheck: true
+    recheck_substeps: [32, 128]
+    note: >
+      No training here: the five shared PPO models are pump6-energy-multiagent's
+      (analytic, 40k env steps each), evaluated zero-shot in the DEM env; re-checks as
+      pump10-energy-dem.
   - name: square4x1-energy-multiagent
     env_id: catomenv/SquareActuator
     env_kwargs: {Nz: 4, Nx: 1, mu: 0.1, task: push, w_energy: 0.8}

@@ -7,35 +7,66 @@ title: "Per-catom policies: zero-shot size transfer and failed modules"
 intro: >
   One parameter-shared policy per catom, trained small on the analytic fidelity and run at
   every size without retraining. Each row is the return per episode of the env at that
-  size (deterministic; 5 seeds = 5 trained models, one episode each). `rule` is the
-  paper's fixed schedule (the zero action). Budgets: every run 100k agent steps (SB3
-  samples, one per catom per env step) unless it says otherwise; `atN` is the same
-  architecture trained at size N with the same agent steps (fewer episodes), `atN-env`
-  with the same env steps (episodes) as the small run (N/n_small x the agent steps).
+  size (deterministic; 5 seeds = 5 trained models, one episode each; runs marked with 2
+  seeds in the config were tried on 2). `rule` is the paper's fixed schedule (the zero
+  action). Budgets: every run 100k agent steps (SB3 samples, one per catom per env step)
+  unless its name or the run list says otherwise (`-200k`, `-400k`, `-1m`); `atN` is the
+  same architecture trained at size N with the same agent steps (fewer episodes),
+  `atN-env` with the same env steps (episodes) as the small 100k run (N/n_small x the
+  agent steps). Runs with several sizes: `curriculum` one size after the other,
+  `random` the size (and with a list of fractions the failed fraction) drawn per PPO
+  rollout of 128 env steps, `mixed` every size side by side in each rollout.
+  `progress`: observation `local_progress` (the local layout and the stroke's progress).
   Trained on the analytic fidelity with SB3 PPO (n_steps 128, batch 256, 10 epochs,
   lr 3e-4, gamma 0.98, log std -2: exploration around the rule), one process,
   single-threaded torch.
 findings: >
   (From the run of this page.) Trained small and run zero-shot, the per-catom policies
   beat the fixed rule at every larger size tried, up to Nz = 512 (pump, 512 agents) and
-  square 512x1 (1024 agents), on all three tasks; on the pump lift task the neighbourhood
-  policy trained at Nz = 6 falls below the rule at the smaller Nz = 4. Against the same
-  architecture trained at the size with the same number of agent steps, retention is
-  above 1 at 4x on every task (training at size gets n_small/n of the episodes), and
-  0.85-2.5 at 2x. Against training at the size with the same number of episodes
-  (n/n_small x the agent steps) the retention targets are not met on the energy tasks:
-  pump energy 0.35 (neighbourhood) / 0.58 (local MLP) at 2x and 0.23 / 0.37 at 4x; square
-  lift 0.73 / 0.89 at 2x; pump lift 1.11 / 1.29 at 2x. The RL benchmark's shared MLP on
-  the global observation (own row, globals, position) transfers at least as well as the
-  local observation on the pump energy task (0.61 at 2x, 0.51 at 4x); the local layout's
-  missing distance to the wall (the pump's efficiency depends on it) is the likely gap.
-  Curriculum training with the budget split equally over 4 sizes was the weakest variant.
-  No retention is measured at 10x (not trained at that size in this session). Failed
-  modules: in the pump a held failed module is blocked at its reattachment point and
-  every module below it stops pushing (the M-III chain), so the force per working module
-  drops to 0.5-0.6 of the intact column for the rule and for the policies alike; the
-  policy trained with 20 % failures beats the rule at every fraction, by less than the
-  policy trained without them.
+  square 512x1 (1024 agents), on all three tasks. Retention, pump energy task: the gap
+  against the at-size runs with the small run's episodes (`atN-env`, N/6 x its agent
+  steps) was mostly training budget. At equal agent steps (equal compute and PPO gradient
+  steps) the small-trained neighbourhood policy retains 0.85 at 2x, 2.88 at 4x and 5.40 at
+  10x with 100k agent steps, 0.70 at 2x with 200k (sizes drawn at random), 0.75 at 4x
+  with 400k (0.71 with random sizes, 0.90 with random sizes and the progress entry), and
+  2.96 at 10x with 1M (nb-1m, 2 seeds): training at Nz = 60 is the hard part (at60-env,
+  1M agent steps, 5 seeds: -18.63 ± 3.11 against the rule's -21.28, one seed of five
+  clearly above the rule). So the >= 0.7 target at 10x holds at every budget tried, and
+  >= 0.9 up to 4x holds at 100k and, at 400k, only for random sizes with the progress
+  entry (at 2x with 200k: 0.70 with random sizes, 0.60 with random sizes and the
+  progress entry; none of the 200k and 400k runs reaches 0.9 at both 2x and 4x).
+  With 1M agent steps at Nz = 6 (more than the at12-env and at24-env runs' 200k and
+  400k) it retains 1.16 at 2x and 0.85 at 4x against them. Size randomisation per PPO rollout helps at 100k
+  agent steps (Nz = 24: -2.68 against -4.97 trained at Nz = 6 alone; Nz = 60: -15.74
+  against -19.27) and is within seed noise of training at Nz = 6 alone at 400k. The
+  progress entry (observation local_progress, Delta H / stroke): the local layout already
+  carries the cycle phase and each module's reattachment count (a coarse stroke
+  progress); alone (100k, 2 seeds) its gains are within seed noise; with random sizes at
+  400k it cuts the seed spread (Nz = 24: std 0.66 against 2.23; Nz = 60: 1.67 against
+  5.66) and gives the only 4x retention >= 0.9 at equal agent steps, but at 200k it
+  does not help (2x: 0.60 against 0.70; Nz = 24 std 2.40), so that 0.90 may be partly
+  seed luck. All sizes side by
+  side in every rollout (`mixed`) did not learn (it stays at the rule), with 128- or
+  32-step rollouts (the latter about nb's samples per PPO update), so the number of
+  updates is not the cause; not diagnosed further. Curriculum training with the budget
+  split equally over 4 sizes stays the weakest of the rest. Square lift: trained at 4x1
+  with 200k agent steps the policy retains 0.82 at 8x1 against at8-env (200k); drawing
+  the size from Nz = 3-6 made it worse (0.44). Pump lift: the neighbourhood policy
+  trained at Nz = 6 falls below the rule at Nz = 4 (6.23 against 15.84); trained with the
+  size drawn from Nz = 4-12 it beats the rule at every size on the mean (Nz = 4: 16.06
+  against 15.84, but 2 of 5 seeds below the rule there). Failed modules: in the pump a
+  held failed module is blocked at its reattachment point and every module below it
+  stops pushing (the M-III chain), so the force per working module drops to 0.4-0.6
+  (pump energy) and 0.8-0.9 (pump lift) of the intact column for the rule and the
+  policies alike. Pump energy: the policy
+  trained with 20 % failures beats the rule at every fraction, by less than the policy
+  trained without them. Pump lift: trained with 20 % failures it loses to the rule at Nz
+  = 24 with 30 % failed (-2.41 against -2.27), and the policy trained without failures at
+  Nz = 6 with 30 % (0.27 against 2.59); trained with the size and the failed fraction
+  (0, 0.1, 0.2, 0.3) drawn per rollout (nb-fail-random, 5 seeds) it beats the rule at
+  every size and at every failed fraction, at the price of a smaller gain without
+  failures (Nz = 6: 8.81 against nb's 17.03). The DEM check rows are those of the
+  earlier models (the new models were evaluated on the analytic fidelity only).
 seeds: 5
 models_dir: agents/models/transfer
 out_json: docs/transfer.json
@@ -66,8 +97,37 @@ tasks:
       - {name: at12-env, arch: neighbourhood, sizes: [12], agent_steps: 200000}
       - {name: at24-env, arch: neighbourhood, sizes: [24], agent_steps: 400000}
       - {name: nb-fail, arch: neighbourhood, sizes: [6], failed_modules: 0.2}
-    transfer: [nb, mlp-local, curriculum]
-    at_size: {6: [nb], 12: [at12, at12-env], 24: [at24, at24-env]}
+      # the two retention fixes: the stroke's progress in the observation, the size drawn
+      # at random during training (random: per PPO rollout; mixed: all sizes side by side)
+      - {name: nb-progress, arch: neighbourhood, observation: local_progress, sizes: [6],
+         seeds: 2}
+      - {name: nb-mixed, arch: neighbourhood, sizes: [4, 6, 8, 12], sampling: mixed, seeds: 2}
+      # mixed with rollouts of 32 env steps: about nb's samples per PPO update (52 rows)
+      - {name: nb-mixed-32, arch: neighbourhood, sizes: [4, 6, 8, 12], sampling: mixed,
+         n_steps: 32, seeds: 2}
+      - {name: nb-random, arch: neighbourhood, sizes: [4, 6, 8, 12], sampling: random,
+         seeds: 2}
+      # trained small with the agent steps (compute) of the at-size runs with nb's episodes
+      - {name: nb-400k, arch: neighbourhood, sizes: [6], agent_steps: 400000}
+      - {name: nb-random-200k, arch: neighbourhood, sizes: [4, 6, 8, 12], sampling: random,
+         agent_steps: 200000}
+      - {name: nb-random-400k, arch: neighbourhood, sizes: [4, 6, 8, 12], sampling: random,
+         agent_steps: 400000}
+      - {name: nb-random-progress-200k, arch: neighbourhood, observation: local_progress,
+         sizes: [4, 6, 8, 12], sampling: random, agent_steps: 200000}
+      - {name: nb-random-progress-400k, arch: neighbourhood, observation: local_progress,
+         sizes: [4, 6, 8, 12], sampling: random, agent_steps: 400000}
+      - {name: nb-1m, arch: neighbourhood, sizes: [6], agent_steps: 1000000, seeds: 2}
+      # 10x the training size: same agent steps, same env steps (episodes) as nb
+      - {name: at60, arch: neighbourhood, sizes: [60]}
+      - {name: at60-env, arch: neighbourhood, sizes: [60], agent_steps: 1000000}
+    transfer: [nb, mlp-local, curriculum, nb-progress, nb-mixed, nb-mixed-32, nb-random,
+               nb-random-200k, nb-random-progress-200k, nb-400k, nb-random-400k,
+               nb-random-progress-400k, nb-1m]
+    # the runs of docs/transfer.png (default: every transfer run)
+    plot: [nb, nb-random, nb-random-200k, nb-random-progress-200k, nb-400k,
+           nb-random-progress-400k, nb-1m]
+    at_size: {6: [nb], 12: [at12, at12-env], 24: [at24, at24-env], 60: [at60, at60-env]}
     eval_sizes: [4, 6, 10, 12, 24, 60, 512]
     reference:
       10: {name: rlbench-single, return: 6.12, source: "the RL benchmark's single-agent PPO
@@ -93,7 +153,12 @@ tasks:
       - {name: at8, arch: neighbourhood, sizes: [8]}
       - {name: at16, arch: neighbourhood, sizes: [16]}
       - {name: at8-env, arch: neighbourhood, sizes: [8], agent_steps: 200000}
-    transfer: [nb, mlp-local, curriculum]
+      # trained small with at8-env's agent steps; and with the size drawn per rollout
+      - {name: nb-200k, arch: neighbourhood, sizes: [4], agent_steps: 200000}
+      - {name: nb-random-200k, arch: neighbourhood, sizes: [3, 4, 5, 6], sampling: random,
+         agent_steps: 200000, seeds: 2}
+    transfer: [nb, mlp-local, curriculum, nb-200k, nb-random-200k]
+    plot: [nb, nb-200k]
     at_size: {4: [nb], 8: [at8, at8-env], 16: [at16]}
     eval_sizes: [4, 8, 16, 40, 512]
   - name: pump-lift-energy
@@ -110,9 +175,20 @@ tasks:
       - {name: at12, arch: neighbourhood, sizes: [12]}
       - {name: at24, arch: neighbourhood, sizes: [24]}
       - {name: at12-env, arch: neighbourhood, sizes: [12], agent_steps: 200000}
-    transfer: [nb, mlp-local, curriculum]
+      - {name: nb-fail, arch: neighbourhood, sizes: [6], failed_modules: 0.2}
+      - {name: nb-random, arch: neighbourhood, sizes: [4, 6, 8, 12], sampling: random}
+      - {name: nb-progress, arch: neighbourhood, observation: local_progress, sizes: [6],
+         seeds: 2}
+      # size and failed fraction drawn per rollout
+      - {name: nb-fail-random, arch: neighbourhood, sizes: [4, 6, 8, 12], sampling: random,
+         failed_modules: [0.0, 0.1, 0.2, 0.3]}
+    transfer: [nb, mlp-local, curriculum, nb-random, nb-progress, nb-fail-random]
+    plot: [nb, nb-random, nb-fail-random]
     at_size: {6: [nb], 12: [at12, at12-env], 24: [at24]}
     eval_sizes: [4, 6, 12, 24, 60, 512]
+    failures: {sizes: [6, 24], fractions: [0.1, 0.2, 0.3],
+               runs: [nb, nb-fail, nb-random, nb-fail-random],
+               episodes: 5, bond: hold}
 dem:
   rows:
     - {task: pump-energy, run: nb, seed: 0, fidelities: [rigid-frames, elastic, elastic converged],

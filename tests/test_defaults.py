@@ -93,6 +93,7 @@ def test_env_dem_defaults_are_the_measured_ones(scene):
             "weak_strength": D.WEAK_BOND_STRENGTH, "solver": "relax",
             "implicit_tol": D.PROGRAM["implicit_tol"].default,
             "implicit_substeps": D.PROGRAM["implicit_substeps"].default,
+            "implicit_max_depth": D.PROGRAM["implicit_max_depth"].default,
             **ENV_DEM_EFFECTIVE[scene]}  # fmt: skip
     assert d == want
     # where they differ from the measurement defaults, ENV_DEM names the difference

@@ -176,8 +176,9 @@ COMMON_DOC = """
       ``max_relax_steps`` (the loading program, :mod:`catomenv.fidelity.elastic`; every
       default: :data:`catomenv.defaults.ENV_DEM`), ``solver`` ("relax", default, or
       "implicit": each increment's equilibrium solved by Newton-Raphson,
-      :mod:`catomenv.measure.implicit`), ``implicit_tol``, ``implicit_substeps``;
-      rigid-frames also ``cull``.
+      :mod:`catomenv.measure.implicit`), ``implicit_tol``, ``implicit_substeps``,
+      ``implicit_max_depth`` (halvings of a failing sub-increment before the relaxation
+      fallback; see :data:`catomenv.defaults.PROGRAM`); rigid-frames also ``cull``.
     * ``mu``, ``E``, ``r``, ``tau``, ``force_cap`` and the scene sizes: see the scene.
     * ``render_mode``: None, "rgb_array" (uint8 (H, W, 3) frames) or "human". The
       analytic fidelity draws a schematic; the DEM fidelities draw the real module
@@ -186,7 +187,8 @@ COMMON_DOC = """
     * ``observation``: the per-catom observation of the multi-agent views (PettingZoo,
       SB3 multi-agent, RLlib): "global" (default: own row, globals, position i/(n-1)) or
       "local" (own and neighbours' rows, the wall force only at the wall, size-independent;
-      :mod:`catomenv.envs.neighbourhood`). The flat Gymnasium observation is the same.
+      :mod:`catomenv.envs.neighbourhood`) or "local_progress" ("local" and the stroke's
+      progress Delta H / stroke). The flat Gymnasium observation is the same.
     * ``failed_modules``: None (default), a fraction in [0, 1) of the modules drawn at
       every reset from the env's ``np_random``, or a list of module indices in
       [0, n_active); ``failed_bond``: "hold" (default) or "release". A failed module

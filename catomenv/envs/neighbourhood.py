@@ -1,4 +1,5 @@
-"""Per-catom observations of the multi-agent views: ``observation="global"`` or ``"local"``.
+"""Per-catom observations of the multi-agent views: ``observation="global"``, ``"local"``
+or ``"local_progress"``.
 
 Both are rows of the Gymnasium env's flat observation rearranged per agent (module ``i``
 in the backend's order), so every fidelity gives them; the multi-agent views
@@ -32,6 +33,14 @@ module (size-independent):
   the wall's position within the cycle and the task's payload per module).
 
 :data:`LOCAL_FEATURE_DOC` says per entry what a real catom needs to sense or communicate.
+
+``"local_progress"`` (:data:`LOCAL_PROGRESS_LAYOUT`, :data:`N_LOCAL_PROGRESS` = 40
+entries): the ``"local"`` layout, unchanged, followed by one entry, ``elongation`` (Delta
+H / stroke in [0, 1], the global of the same name): the progress of the stroke, which the
+wall (or a step counter) broadcasts; size-independent in the pump (stroke 2 r n_cycles,
+whatever Nz); the square's stroke grows with its size, so there it is the fraction of a
+longer stroke. ``"local"`` models keep their 39 entries (:func:`check_layout` refuses a
+model in a mode of another length, naming the mode it was trained with).
 """
 
 from __future__ import annotations
@@ -42,6 +51,7 @@ from ..errors import ConfigError
 from .spec import (
     CONTACT_FORCE,
     CYCLE_PHASE,
+    ELONGATION,
     MODULE_FEATURES,
     N_MODULE_FEATURES,
     PAYLOAD,
@@ -49,7 +59,7 @@ from .spec import (
     batch_observations,
 )
 
-OBSERVATIONS = ("global", "local")
+OBSERVATIONS = ("global", "local", "local_progress")
 
 #: the per-module block of the local observation: the module row with the contact force
 #: in units of one module, and the force the module adds to what it receives
@@ -94,6 +104,16 @@ LOCAL_FEATURE_DOC = {
 }
 assert len(LOCAL_FEATURE_DOC) == N_LOCAL_NB
 LOCAL_LAYOUT = tuple(LOCAL_FEATURE_DOC)
+#: entries ``"local_progress"`` appends to the local layout
+PROGRESS_FEATURE_DOC = {
+    "elongation": "Delta H / stroke in [0, 1]: the progress of the stroke, broadcast by the "
+    "wall (its displacement over the stroke) or a step counter (steps x dH / stroke, the "
+    "stroke known at deployment)",
+}
+LOCAL_PROGRESS_LAYOUT = LOCAL_LAYOUT + tuple(PROGRESS_FEATURE_DOC)
+N_LOCAL_PROGRESS = len(LOCAL_PROGRESS_LAYOUT)
+#: entries after the three blocks and the two presence flags, by local mode
+N_TAIL = {"local": len(TAIL_FEATURES), "local_progress": len(TAIL_FEATURES) + 1}
 GLOBAL_LAYOUT = tuple(f"self.{k}" for k in MODULE_FEATURES) + tuple(
     f"global.{k}" for k in ("elongation", "cycle_phase", "wall_force", "time", "payload",
                             "stall", "jammed", "wedged")) + ("position",)  # fmt: skip
@@ -107,7 +127,8 @@ def layout(observation: str) -> tuple[str, ...]:
     if observation not in OBSERVATIONS:
         raise ConfigError(f"observation = {observation!r} is not allowed; choose one of "
                           f"{list(OBSERVATIONS)}")  # fmt: skip
-    return LOCAL_LAYOUT if observation == "local" else GLOBAL_LAYOUT
+    return {"local": LOCAL_LAYOUT, "local_progress": LOCAL_PROGRESS_LAYOUT,
+            "global": GLOBAL_LAYOUT}[observation]
 
 
 def obs_size(observation: str) -> int:
@@ -135,11 +156,12 @@ def neighbours(scene: str, scene_params: dict, n: int) -> tuple[np.ndarray, np.n
 
 class LocalView:
     """The ``"local"`` observation of the n modules of one scene (see module docstring):
-    :meth:`__call__` maps flat observations (N, n_obs) to (N, n, N_LOCAL_NB) float32."""
+    :meth:`__call__` maps flat observations (N, n_obs) to (N, n, N_LOCAL_NB) float32;
+    with ``progress=True`` the ``"local_progress"`` one, (N, n, N_LOCAL_PROGRESS)."""
 
     def __init__(self, scene: str, scene_params: dict, n: int, force_scale: float,
-                 tau: float, r: float):  # fmt: skip
-        self.n = n
+                 tau: float, r: float, progress: bool = False):  # fmt: skip
+        self.n, self.progress = n, bool(progress)
         self.below, self.above, self.wall = neighbours(scene, scene_params, n)
         # flat contact force x to_unit = F in module units (F = x force_scale)
         self.to_unit = force_scale / (MODULE_FORCE_UNIT.get(scene, 8.0) * tau / r)
@@ -157,7 +179,8 @@ class LocalView:
         blk[:, :n, CONTACT_FORCE] = np.tanh(F)
         Fb = np.concatenate([F, np.zeros((N, 1))], axis=1)[:, self._b]
         blk[:, :n, -1] = np.clip(F - Fb, -1.0, 1.0)
-        out = np.empty((N, n, N_LOCAL_NB), dtype=np.float32)
+        out = np.empty((N, n, N_LOCAL_PROGRESS if self.progress else N_LOCAL_NB),
+                       dtype=np.float32)  # fmt: skip
         k = N_BLOCK
         out[:, :, :k] = blk[:, :n]
         out[:, :, k : 2 * k] = blk[:, self._b]
@@ -170,6 +193,8 @@ class LocalView:
         out[:, :, t + 1] = np.where(self.wall[None, :], g[:, WALL_FORCE, None], 0.0)
         out[:, :, t + 2] = g[:, CYCLE_PHASE, None]
         out[:, :, t + 3] = g[:, PAYLOAD, None]
+        if self.progress:
+            out[:, :, t + 4] = g[:, ELONGATION, None]
         return out
 
 
@@ -187,7 +212,8 @@ def agent_observer(env):
     b = getattr(u, "backend", None)
     if b is None:  # a DEM vector env: its template copy's backend
         b = u._template.backend
-    return LocalView(b.scene_name, b.scene_params, n, b.force_scale, b.tau, b.r)
+    return LocalView(b.scene_name, b.scene_params, n, b.force_scale, b.tau, b.r,
+                     progress=mode == "local_progress")
 
 
 def check_layout(model_obs_shape, observation: str, what: str = "the model") -> None:
@@ -204,5 +230,6 @@ def check_layout(model_obs_shape, observation: str, what: str = "the model") -> 
 
 
 __all__ = ["OBSERVATIONS", "BLOCK_FEATURES", "N_LOCAL_NB", "LOCAL_FEATURE_DOC",
-           "LOCAL_LAYOUT", "GLOBAL_LAYOUT", "layout", "obs_size", "neighbours", "LocalView",
-           "agent_observer", "check_layout"]  # fmt: skip
+           "LOCAL_LAYOUT", "PROGRESS_FEATURE_DOC", "LOCAL_PROGRESS_LAYOUT",
+           "N_LOCAL_PROGRESS", "N_TAIL", "GLOBAL_LAYOUT", "layout", "obs_size", "neighbours",
+           "LocalView", "agent_observer", "check_layout"]  # fmt: skip

@@ -14,7 +14,8 @@ kwargs as the Gymnasium envs (``action_format`` must stay "box").
   and 8, N_LOCAL = 19), and its position in the module order ``i / max(n - 1, 1)`` (so
   that a parameter-shared policy can tell modules apart). ``observation="local"``:
   ``Box(-1, 1, (39,), float32)``, the module's and its neighbours' features, no index
-  (size-independent; :mod:`catomenv.envs.neighbourhood`).
+  (size-independent; :mod:`catomenv.envs.neighbourhood`); ``"local_progress"``: the same
+  and the stroke's progress, ``Box(-1, 1, (40,), float32)``.
 * ``step()`` after the episode ended raises :class:`catomenv.errors.ResetNeeded`.
 * Reward: the env's reward, shared by every agent; ``infos[agent]`` carries the env's info.
 """

@@ -79,6 +79,7 @@ class PrimitiveMIEnv(CatomEnv):
         solver: str = _DEM["solver"],
         implicit_tol: float = _DEM["implicit_tol"],
         implicit_substeps: int = _DEM["implicit_substeps"],
+        implicit_max_depth: int = _DEM["implicit_max_depth"],
         # rigid-frames only
         cull: bool = RIGID_FRAMES["cull"].default,
         _via_interface: bool = False,

@@ -190,7 +190,7 @@ class EnvOptions:
     ``ceil(ENV_MAX_STEPS_FACTOR[task] n_stroke) + stall_limit``); ``steps_per_cycle``,
     ``n_stroke`` (steps that cover the stroke) and ``capacity`` (N) are set there too.
 
-    ``observation`` ("global" | "local") selects the per-catom observation of the
+    ``observation`` ("global" | "local" | "local_progress") selects the per-catom observation of the
     multi-agent views (:mod:`catomenv.envs.neighbourhood`); ``failed_modules`` (None, a
     fraction in [0, 1) of the modules drawn at every reset, or a list of module indices,
     checked against ``n_active`` in :meth:`resolve`) and ``failed_bond`` ("hold" |

@@ -244,6 +244,7 @@ def algo_config(
     algo_kwargs: dict | None = None,
     policy_kwargs: dict | None = None,
     rllib: dict | None = None,
+    rl_module_spec=None,
 ):
     """An RLlib ``AlgorithmConfig`` (PPO or SAC) for a catomenv env, with this module's
     creators, seeds and runner defaults; arguments as in an ``agents/train.py`` config
@@ -251,6 +252,10 @@ def algo_config(
     ``n_steps`` per copy and per iteration, PPO). ``rllib`` overrides
     :data:`RUNNER_DEFAULTS` and sets ``num_envs_per_env_runner`` (default ``n_envs``).
     Multi-agent: one policy ``shared`` for every agent (parameter sharing), PPO only.
+    ``rl_module_spec``: an RLlib ``RLModuleSpec`` replacing the default MLP module (the
+    shared policy's with ``multi_agent``; e.g. :func:`agents.percatom.rllib_module_spec`,
+    the neighbourhood encoder on ``env_kwargs["observation"]="local"``); its spaces are
+    filled in from the env, ``policy_kwargs`` must then be empty.
     """
     from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
 
@@ -304,10 +309,20 @@ def algo_config(
         cfg.environment(env_name, env_config=env_config)
         .env_runners(num_envs_per_env_runner=k, gym_env_vectorize_mode=mode, **rl)
         .training(**training)
-        .rl_module(model_config=DefaultModelConfig(fcnet_hiddens=_hidden(policy_kwargs)))
         .debugging(seed=int(seed))
         .reporting(metrics_num_episodes_for_smoothing=20)
     )
+    if rl_module_spec is None:
+        cfg = cfg.rl_module(model_config=DefaultModelConfig(fcnet_hiddens=_hidden(policy_kwargs)))
+    else:
+        if policy_kwargs:
+            raise ConfigError(f"policy_kwargs {sorted(policy_kwargs)} with rl_module_spec: "
+                              "the module spec sets the model; give one of them")
+        if multi_agent:
+            from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
+
+            rl_module_spec = MultiRLModuleSpec(rl_module_specs={"shared": rl_module_spec})
+        cfg = cfg.rl_module(rl_module_spec=rl_module_spec)
     if multi_agent:
         cfg = cfg.multi_agent(
             policies={"shared"}, policy_mapping_fn=lambda agent_id, episode, **kw: "shared"

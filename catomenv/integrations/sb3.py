@@ -173,9 +173,9 @@ class NativeMultiAgentVecEnv(_OneVectorEnv, VecEnv):
 
     * observation: the agent's observation by the env's ``observation`` option
       (:func:`catomenv.envs.neighbourhood.agent_observer` of the copies' flat
-      observations: ``"global"`` 19 entries, ``"local"`` 39); action ``Box(-1, 1, (2,),
-      float32)`` = its module's (u_tau, u_rec) (rounded to float32, as the parallel env
-      does);
+      observations: ``"global"`` 19 entries, ``"local"`` 39, ``"local_progress"`` 40);
+      action ``Box(-1, 1, (2,), float32)`` = its module's (u_tau, u_rec) (rounded to
+      float32, as the parallel env does);
     * reward: the copy's reward (float32), the same on its n rows; done: the copy's
       terminated or truncated;
     * info: the copy's step info (the single env's keys and types, one dict per row),

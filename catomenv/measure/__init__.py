@@ -31,7 +31,7 @@ def measure_curve(
     elastically: wedged by friction, the rigid model's ``inf``), and the evidence of
     every point of the self-checking program (:mod:`catomenv.measure.adaptive`;
     :func:`catomenv.measure.quasistatic.point_columns`): ``lifting_status`` (converged |
-    refined | indeterminate | wedged | jammed | budget), ``lifting_measured_N`` (the
+    refined | locked | indeterminate | wedged | jammed | budget), ``lifting_measured_N`` (the
     program's force; ``lifting_N`` is NaN where indeterminate), ``lifting_estimate_rel``,
     the settings used (``lifting_level``, ``lifting_speed_m_per_s``, ``lifting_creep_s0``,
     ``lifting_creep_steps``) and the diagnostics (``lifting_unbalanced_rel``,
@@ -167,6 +167,7 @@ REFERENCE_LABEL = {
 STATUS_MARKERS = {
     "indeterminate": ("x", "tab:red", "indeterminate (range of equilibria)"),
     "budget": ("o", "tab:orange", "not converged (budget)"),
+    "locked": ("D", "tab:olive", "locked (friction holds; force unique)"),
     "jammed": ("s", "tab:gray", "jammed (no wall contact)"),
     "wedged": ("^", "tab:purple", "wedged"),
 }

@@ -47,6 +47,14 @@ Status of a point (:data:`STATUSES`):
   the wall's work elastically (the rigid model's infinite yield force, Appendix A.1.2);
 * ``jammed`` -- nothing touches the wall: the force is 0 because the actuator stopped
   short of the wall, not because it balances it;
+* ``locked`` -- friction that the mechanism does not mobilise holds (the deficit stays
+  above the tolerance), but a slower setting reproduced the force within the tolerance
+  and the wall force is the only equilibrium of the final contact set
+  (:attr:`PointDiagnostics.unique`: no self-equilibrated contact forces change it), so
+  the sticking friction cannot change the force: it is the quasi-static force of that
+  state (estimate: the settings' deviation). Whether the loading history should have
+  reached that state (a friction lock, a self-stress left by a reconnection) is a
+  question about the history, not the point;
 * ``budget`` -- the settings do not agree and the levels or steps ran out.
 
 The driver continues from the state of the last setting measured. Units SI.
@@ -62,7 +70,7 @@ from ..defaults import PROGRAM, REFINEMENT
 from ..errors import ConfigError
 from .diagnose import PointDiagnostics, diagnose
 
-STATUSES = ("converged", "refined", "indeterminate", "wedged", "jammed", "budget")
+STATUSES = ("converged", "refined", "locked", "indeterminate", "wedged", "jammed", "budget")
 
 
 @dataclass(frozen=True)
@@ -357,11 +365,15 @@ def measure_point(drv, dz: float, refinement: Refinement | None = None):
         width = d.range_width(p.force, floor)
         if status == "budget" and width > tol:
             status = "indeterminate"
+        elif status == "budget" and d.unique and d.relaxed and ladder.agrees:
+            # the last setting reproduced the previous one's force and the contact set's
+            # equilibrium is unique: the unmobilised friction cannot change the force
+            status, estimate = "locked", ladder.dev[-1]
         if status == "indeterminate":
             estimate = max(estimate, width)
     # nothing touches the wall: a zero force because the actuator stopped short of it (a
     # jam that every setting tried reproduces: slower ones are tried first, as for a lock)
-    if status in ("converged", "refined", "budget") and d.wall_contacts == 0:
+    if status in ("converged", "refined", "locked", "budget") and d.wall_contacts == 0:
         if abs(p.force) <= tol * floor:
             status = "jammed"
             estimate = 0.0

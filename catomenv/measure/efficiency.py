@@ -61,6 +61,6 @@ def curve_efficiency(cfg, cols: dict) -> dict:
     }
     if st is not None:
         cyc = np.asarray(cols["dH_m"]) <= 2.0 * sc.r * (1 + 1e-9)
-        for s in ("refined", "indeterminate", "budget", "jammed"):
+        for s in ("refined", "locked", "indeterminate", "budget", "jammed"):
             out[f"n_{s}"] = int(np.sum((st == s) & cyc))
     return out

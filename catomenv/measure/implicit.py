@@ -16,7 +16,10 @@ every evaluation of the law), the deactivation of modules past the end of their 
 body moved more than half the skin. A sub-increment whose Newton solve fails (no
 convergence, a singular tangent, a line search that cannot decrease the residual) is
 solved again from rest by pseudo-transient continuation (once per increment), then
-halved, down to ``max_depth`` halvings; one that still fails falls back to the explicit
+halved, down to ``implicit_max_depth`` halvings (8 by default: the fallback's fast move
+should cover as little of the path as possible, because a module it carries onto new
+partners keeps the overlap of that move as a self-stress in its new weak bonds, see
+:data:`catomenv.defaults.PROGRAM`); one that still fails falls back to the explicit
 program for the rest of the increment, from the sub-increment's start state, and the
 point says so (``solver_status = "fallback"``, counted in ``fallbacks``). A dynamic body
 that touches nothing and carries no load is held where it is (quasi-statically at rest,

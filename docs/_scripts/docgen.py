@@ -842,21 +842,35 @@ def headlines(links: dict[str, str] = SITE_LINKS) -> list[str]:
         f"one-step greedy look-ahead {g['mean']:.3g}) "
         f"([RL benchmark]({links['rl']}))."
     )
-    # 5. RL in the DEM, every seed re-checked with the converged and the slow program
-    t = _task(d, "pump4-rigid-frames-mu0.3")
-    pol = t["policies"]
-    rc, sl = t["recheck"]["rigid-frames converged"], t["recheck"]["rigid-frames slow"]
-    p, c, w = pol["ppo"], rc["ppo"], sl["ppo"]
-    bad = sum(v for k, v in c["statuses"].items() if k in ("budget", "indeterminate"))
+    # 5. RL in the DEM: a verified gain (analytic-trained policies run in the DEM, every
+    # seed re-checked) and the gain that the re-check on fine loading paths removed
+    t = _task(d, "pump10-energy-dem")
+    p, f, rc = t["policies"]["ppo"], t["policies"]["fixed"], t["recheck"]
+    c, fine = rc["rigid-frames converged"], rc["rigid-frames implicit n=128"]
+    bad = sum(v for k, v in c["ppo"]["statuses"].items() if k in ("budget", "indeterminate"))
+    n_pts = sum(c["ppo"]["statuses"].values())
+    ft = _task(d, "pump10-energy-dem-ft")
+    q, qr = ft["policies"]["ppo"], ft["recheck"]
+    qc, qf = qr["rigid-frames converged"]["ppo"], qr["rigid-frames implicit n=128"]["ppo"]
+    ft_txt = (f"; trained {q['train_env_steps'][0] // 1000}k steps more in the DEM, "
+              f"{q['mean']:.3g} ± {q['std']:.2g} (converged {qc['return']:.3g} ± "
+              f"{qc['std']:.2g}, 128 sub-increments {qf['return']:.3g} ± {qf['std']:.2g})")
+    u = _task(d, "pump4-rigid-frames-mu0.3")
+    uf = u["recheck"]["rigid-frames implicit n=512"]
     out.append(
-        f"**RL in the DEM, re-checked:** on the pump Nz = 4 at mu = 0.3 (rigid frames) PPO "
-        f"trained on the implicit solver ({p['n']} seeds × {p['train_env_steps'][0] // 1000}k "
-        f"steps) returns {p['mean']:.3g} ± {p['std']:.2g} against the fixed rule's "
-        f"{pol['fixed']['mean']:.3g}; re-run with the converged program "
-        f"{c['return']:.3g} ± {c['std']:.2g} against {rc['fixed']['return']:.3g} ("
-        f"{bad} of its {sum(c['statuses'].values())} points not certified: a released "
-        f"module floats), with a 4× slower program {w['return']:.3g} ± {w['std']:.2g} "
-        f"against {sl['fixed']['return']:.3g} ([RL benchmark]({links['rl']}))."
+        f"**RL in the DEM, re-checked:** PPO trained on the rigid model of `pump10-energy` "
+        f"and run unchanged in the DEM (rigid frames, implicit solver) returns "
+        f"{p['mean']:.3g} ± {p['std']:.2g} over {p['n']} seeds against the rule's "
+        f"{f['mean']:.3g} ({p['mean'] / f['mean']:.2f}×); re-run with the converged "
+        f"relaxation program {c['ppo']['return']:.3g} ± {c['ppo']['std']:.2g} against "
+        f"{c['fixed']['return']:.3g} ({bad} of {n_pts} points not certified), on a 128 "
+        f"sub-increment path {fine['ppo']['return']:.3g} against {fine['fixed']['return']:.3g}"
+        f"{ft_txt}. PPO trained in the DEM of the pump Nz = 4 at mu = 0.3 beat the rule "
+        f"({u['policies']['ppo']['mean']:.3g} against {u['policies']['fixed']['mean']:.3g}) "
+        f"only because the env's coarse path locked the column at its dead centre: on a "
+        f"fine path the rule gives the rigid model's {uf['fixed']['return']:.3g} and the "
+        f"policies {uf['ppo']['return']:.3g} ± {uf['ppo']['std']:.2g} "
+        f"([RL benchmark]({links['rl']}))."
     )
     return out
 

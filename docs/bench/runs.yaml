@@ -57,6 +57,13 @@ bench/solver.json:
   date: 2026-12-25 08:40-09:05 UTC
   commit: 7b5e556 (its solver; the JSON records the commit checked out when the run ended)
   machine: shared 2-core machine, load 4-6 (two RL trainings and a test run beside it; CPU time per step, compare the two solvers' columns of one row)
+  pump rows: >-
+    re-run 2026-12-25 11:50-11:58 UTC with implicit_max_depth = 8 (uncommitted tree on
+    e3427c9), catomenv bench solver --scenes pump-4,pump-10 --fidelity rigid-frames, then
+    --fidelity elastic, --steps 32 --reference; load about 3 (an RL re-check and a
+    training beside it); the square rigid-frames rows re-run the same way at 12:00 UTC
+    (--scenes square-4x1,square-8x2 --fidelity rigid-frames); the square elastic rows
+    (the relaxation program, above the implicit solver's 96-DOF cap) are the 08:40 run's
 bench/ppo-dem-solver.json:
   command: >-
     python -m agents.ppo_throughput --steps 3072 --workers 0, then --steps 2048 --workers 2
@@ -72,3 +79,8 @@ bench/env-dem-solver.json:
   date: 2026-12-25 07:00 UTC
   commit: dab8afa
   machine: shared 2-core machine, load 2.2
+bench/ppo-dem-solver-pump10.json:
+  command: python -m agents.ppo_throughput --task pump10-energy-dem-ft --steps 2048 --workers 0
+  date: 2026-12-25 11:53 UTC
+  commit: f004b94 (implicit_max_depth = 8, the env default)
+  machine: shared 2-core machine, load about 2 (a helper's training beside it)

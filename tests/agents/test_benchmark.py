@@ -289,3 +289,63 @@ def test_every_seed_of_a_dem_task_is_rechecked_and_evaluate_converged_agrees(tmp
     assert r["converged"]["fixed"]["return"] == rc["rigid-frames converged"]["fixed"]["return"]
     md = (tmp_path / "bench.md").read_text()
     assert "(2 seeds)" in md and "/2 above fixed" in md
+
+
+def test_finer_path_rows_models_from_and_init_from(tmp_path):
+    """recheck_substeps adds the implicit solver's finer-path rows (n sub-increments, and
+    optionally its halvings); a models_from task evaluates another task's models zero-shot
+    (same files, its own env); init_from starts each seed's training from the source
+    task's model of that seed, and counts only the steps trained here."""
+    path = _tiny_config(tmp_path)
+    cfg = yaml.safe_load(open(path))
+    cfg["tasks"] = [
+        {"name": "src", "env_id": "catomenv/PumpActuator",
+         "env_kwargs": {"Nz": 2, "w_energy": 0.8, "max_steps": 4}, "why": "test",
+         "policies": ["fixed", "ppo"]},
+        {"name": "zero-shot", "env_id": "catomenv/PumpActuator",
+         "env_kwargs": {"Nz": 2, "w_energy": 0.8, "max_steps": 4, "mu": 0.1},
+         "why": "test", "policies": ["fixed", "ppo"], "models_from": "src"},
+        {"name": "tuned", "env_id": "catomenv/PumpActuator",
+         "env_kwargs": {"Nz": 2, "w_energy": 0.8, "max_steps": 4, "mu": 0.1},
+         "why": "test", "policies": ["fixed", "ppo"],
+         "train": {"ppo": {"total_timesteps": 64, "init_from": "src"}}},
+    ]  # fmt: skip
+    with open(path, "w") as fh:
+        yaml.safe_dump(cfg, fh)
+    assert B.main([path, "--train", "--no-progress"]) == 0
+    doc = {t["name"]: t for t in json.loads((tmp_path / "bench.json").read_text())["tasks"]}
+    src, zs, tuned = (doc[n]["policies"]["ppo"] for n in ("src", "zero-shot", "tuned"))
+    assert [e["model"] for e in zs["episodes"]] == [e["model"] for e in src["episodes"]]
+    assert tuned["train_env_steps"] == [64, 64]
+    assert not os.path.exists(tmp_path / "models" / "zero-shot")  # nothing trained there
+    # the tuned run's first curve point is the source model in the tuned task's env
+    task = next(t for t in B.load_config(path)["tasks"] if t["name"] == "tuned")
+    from stable_baselines3 import PPO
+
+    for s in (0, 1):
+        m = PPO.load(src["episodes"][s]["model"], device="cpu")
+        ep = B.run_episode(B.make_env(task), B.trained_policy(task, m, "ppo"), 0)
+        assert tuned["curves"][s][0] == [0, ep["return"]]
+    # the finer-path rows of a DEM task and their labels
+    dem = {"name": "d", "env_id": "catomenv/PumpActuator",
+           "env_kwargs": {"fidelity": "rigid-frames", "solver": "implicit"},
+           "recheck_substeps": B._substep_rows("t", [32, {"n": 1, "depth": 8}])}
+    rows = {lab: kw for lab, kw, _ in B.recheck_settings(dem, ["analytic"])}
+    assert rows["rigid-frames implicit n=32"]["implicit_substeps"] == 32
+    assert "implicit_max_depth" not in rows["rigid-frames implicit n=32"]
+    assert rows["rigid-frames implicit n=1 depth=8"]["implicit_max_depth"] == 8
+    for bad in ([0], [{"n": 4, "halvings": 2}], [{"n": 4, "depth": 21}], "32"):
+        with pytest.raises(ConfigError, match="recheck_substeps"):
+            B._substep_rows("t", bad)
+    # a models_from / init_from naming a task not listed before it is refused by name
+    for key, where in (("models_from", None), ("init_from", "train")):
+        bad_cfg = yaml.safe_load(open(path))
+        t0 = bad_cfg["tasks"][0]
+        if where:
+            t0["train"] = {"ppo": {key: "tuned"}}
+        else:
+            t0[key] = "tuned"
+        p2 = tmp_path / f"bad_{key}.yaml"
+        p2.write_text(yaml.safe_dump(bad_cfg))
+        with pytest.raises(ConfigError, match=key):
+            B.load_config(str(p2))

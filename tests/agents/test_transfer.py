@@ -98,3 +98,92 @@ def test_evaluate_refuses_bad_set_and_missing_model(tmp_path):
 def test_retention():
     assert transfer.retention(3.0, 1.0, 5.0) == 0.5
     assert transfer.retention(3.0, 1.0, None) is None
+
+
+@pytest.mark.parametrize("sampling", ["random", "mixed"])
+def test_size_sampling_trains_one_model_on_every_size(sampling, tmp_path):
+    run = {"name": sampling, "arch": "neighbourhood", "sizes": [4, 6], "sampling": sampling,
+           "observation": "local_progress"}  # fmt: skip
+    seen = []
+    p = str(tmp_path / "m.zip")
+    meta = transfer.train_run(TASK, run, 0, TRAIN, p, progress=seen.append)
+    assert meta["sampling"] == sampling and meta["observation"] == "local_progress"
+    assert meta["agent_steps"] >= TRAIN["agent_steps"]
+    assert sampling in seen[-1]
+    ev = transfer.evaluate_model(p, {"Nz": 12}, 1)
+    assert ev["n_active"] == 12 and np.isfinite(ev["policy"]["return"]["mean"])
+    # a local_progress model in a "local" env: refused, naming the mode it needs
+    with pytest.raises(ConfigError, match="observation='local_progress'"):
+        transfer.evaluate_model(p, {"observation": "local"}, 1)
+
+
+def test_concat_rows_equal_the_separate_vec_envs():
+    from catomenv.integrations.sb3 import make_native_multiagent_vec_env
+
+    def parts():
+        return [make_native_multiagent_vec_env("pump", c, Nz=nz, observation="local")
+                for c, nz in ((2, 4), (1, 6))]  # fmt: skip
+
+    sep, cat = parts(), transfer.ConcatRowsVecEnv(parts())
+    assert cat.num_envs == 2 * 4 + 6
+    for k, v in enumerate(sep):
+        v.seed(7 + 1000 * k)
+    cat.seed(7)
+    want, got = np.concatenate([v.reset() for v in sep]), cat.reset()
+    assert np.array_equal(got, want)
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        a = rng.uniform(-1, 1, (cat.num_envs, 2)).astype(np.float32)
+        outs = [v.step(x) for v, x in zip(sep, np.split(a, [8]))]
+        o, r, d, infos = cat.step(a)
+        assert np.array_equal(o, np.concatenate([x[0] for x in outs]))
+        assert np.array_equal(r, np.concatenate([x[1] for x in outs]))
+        assert len(infos) == cat.num_envs
+
+
+def test_config_refuses_unknown_sampling(tmp_path):
+    from pathlib import Path
+
+    import yaml
+
+    path = Path(__file__).resolve().parents[2] / "configs" / "transfer.yaml"
+    transfer.load_config(str(path))  # the shipped config loads
+    cfg = yaml.safe_load(path.read_text())
+    cfg["tasks"][0]["runs"][0]["sampling"] = "shuffled"
+    p = tmp_path / "c.yaml"
+    p.write_text(yaml.safe_dump(cfg))
+    with pytest.raises(ConfigError, match="sampling"):
+        transfer.load_config(str(p))
+
+
+def test_neighbourhood_encoder_progress_layout():
+    from catomenv.envs.neighbourhood import N_LOCAL_PROGRESS
+
+    torch.manual_seed(0)
+    enc = percatom.NeighbourhoodEncoder(observation="local_progress")
+    x = torch.rand(3, N_LOCAL_PROGRESS) * 2 - 1
+    x2 = x.clone()
+    x2[:, -1] += 0.5  # the elongation is read
+    assert not torch.allclose(enc(x), enc(x2))
+    with pytest.raises(ValueError, match="local_progress"):
+        enc(torch.zeros(2, N_LOCAL_NB))
+    with pytest.raises(ConfigError, match="observation"):
+        percatom.NeighbourhoodEncoder(observation="global")
+    # the "local" kwargs stay those of the shipped models
+    assert "observation" not in percatom.policy_kwargs("neighbourhood")["features_extractor_kwargs"]
+
+
+def test_failed_fraction_drawn_per_rollout(tmp_path):
+    run = {"name": "f", "arch": "mlp", "sizes": [6], "sampling": "random",
+           "failed_modules": [0.0, 0.3]}  # fmt: skip
+    seen = []
+    meta = transfer.train_run(TASK, run, 0, TRAIN, str(tmp_path / "f.zip"),
+                              progress=seen.append)  # fmt: skip
+    assert meta["failed_modules_drawn"] == [0.0, 0.3]
+    assert "failed_modules" not in meta["env_kwargs"]  # evaluation sets its own
+    assert "failed fractions [0.0, 0.3]" in seen[-1]
+    ev = transfer.evaluate_model(str(tmp_path / "f.zip"), {"failed_modules": 0.3}, 1)
+    assert ev["policy"]["episodes"][0]["working"] == 4  # round(0.3 * 6) = 2 failed
+    with pytest.raises(ConfigError, match="sampling: random"):
+        transfer.train_run(TASK, {**run, "sampling": "curriculum"}, 0, TRAIN,
+                           str(tmp_path / "g.zip"))  # fmt: skip

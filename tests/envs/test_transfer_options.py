@@ -1,4 +1,5 @@
-"""The env options of issue 21: ``observation`` ("global" | "local") and failed modules
+"""The env options of issue 21: ``observation`` ("global" | "local" | "local_progress") and
+failed modules
 (``failed_modules``, ``failed_bond``), at every fidelity."""
 
 import gymnasium as gym
@@ -169,7 +170,7 @@ def test_local_obs_no_global_index_and_wall_force_only_at_the_wall():
 
 @pytest.mark.parametrize("scene, sizes", [("pump", [4, 6, 24, 512]), ("square", [4, 8, 40])])
 def test_per_agent_spaces_equal_across_sizes(scene, sizes):
-    for mode in ("global", "local"):
+    for mode in ("global", "local", "local_progress"):
         spaces = set()
         for nz in sizes:
             kw = {"Nx": 1} if scene == "square" else {}
@@ -212,3 +213,28 @@ def test_local_view_refuses_wrong_obs_shape():
     view = LocalView("pump", {"Nz": 4}, 4, 1.0, 1.0, 1.0)
     with pytest.raises(ConfigError, match="shape"):
         view(np.zeros((1, 10)))
+
+
+def test_local_progress_is_local_plus_the_elongation():
+    """``"local_progress"``: the 39 entries of ``"local"`` unchanged, then Delta H / stroke
+    (the flat observation's elongation), the same for every module and every size."""
+    from catomenv.envs.neighbourhood import N_LOCAL_PROGRESS, check_layout
+    from catomenv.envs.spec import ELONGATION, N_GLOBAL_FEATURES
+
+    assert N_LOCAL_PROGRESS == N_LOCAL_NB + 1
+    for nz in (6, 24):
+        u, obs = _obs_after_steps(PUMP, Nz=nz, observation="local_progress")
+        rows = agent_observer(u)(obs[None])[0]
+        b = u.backend
+        plain = LocalView(b.scene_name, b.scene_params, nz, b.force_scale, b.tau, b.r)(
+            obs[None])[0]
+        assert rows.shape == (nz, N_LOCAL_PROGRESS)
+        assert np.array_equal(rows[:, :N_LOCAL_NB], plain)
+        el = obs[len(obs) - N_GLOBAL_FEATURES + ELONGATION]
+        assert el > 0.0 and np.all(rows[:, -1] == el)
+        assert np.isclose(el, u._step.H[0] / u.backend.stroke, rtol=1e-6)
+    # a model of one local mode is refused in the other, naming the mode it needs
+    with pytest.raises(ConfigError, match="observation='local_progress'"):
+        check_layout((N_LOCAL_NB,), "local_progress")
+    with pytest.raises(ConfigError, match="trained with observation='local_progress'"):
+        check_layout((N_LOCAL_PROGRESS,), "local")

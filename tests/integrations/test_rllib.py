@@ -177,3 +177,91 @@ def test_multi_agent_ppo_with_one_shared_policy_trains_two_iterations(ray_local)
         assert np.allclose(list(per_agent.values()), er["episode_return_mean"] / 3, rtol=1e-6)
     finally:
         algo.stop()
+
+
+def _nb_module(observation="local"):
+    from gymnasium import spaces
+
+    from agents import percatom
+    from catomenv.envs.neighbourhood import obs_size
+
+    spec = percatom.rllib_module_spec(observation)
+    spec.observation_space = spaces.Box(-1, 1, (obs_size(observation),), np.float32)
+    spec.action_space = spaces.Box(-1, 1, (2,), np.float32)
+    return spec.build()
+
+
+@pytest.mark.parametrize("observation", ["local", "local_progress"])
+def test_neighbourhood_rl_module_builds_and_runs_every_forward_path(observation):
+    import torch
+    from ray.rllib.core.columns import Columns
+
+    from agents import percatom
+    from catomenv.envs.neighbourhood import N_BLOCK, obs_size
+
+    torch.manual_seed(0)
+    m = _nb_module(observation)
+    assert type(m) is percatom.NeighbourhoodPPOModule and m.nb.observation == observation
+    x = torch.rand(6, obs_size(observation)) * 2 - 1
+    x[:, 2 * N_BLOCK] = 0.0  # no neighbour below
+    batch = {Columns.OBS: x}
+    outs = [m.forward_inference(batch), m.forward_exploration(batch), m.forward_train(batch)]
+    for o in outs:  # (mean, log std) of the 2 actions, the same in every path
+        assert o[Columns.ACTION_DIST_INPUTS].shape == (6, 4)
+        assert torch.equal(o[Columns.ACTION_DIST_INPUTS], outs[0][Columns.ACTION_DIST_INPUTS])
+    v = m.compute_values(batch)
+    assert v.shape == (6,)
+    assert torch.equal(m.compute_values(batch, outs[2][Columns.EMBEDDINGS]), v)
+    # the policy is the neighbourhood encoder's: an absent neighbour's block is masked ...
+    x2 = x.clone()
+    x2[:, N_BLOCK : 2 * N_BLOCK] = torch.rand(6, N_BLOCK)
+    assert torch.equal(m.forward_inference({Columns.OBS: x2})[Columns.ACTION_DIST_INPUTS],
+                       outs[0][Columns.ACTION_DIST_INPUTS])  # fmt: skip
+    # ... and its parameters are all the module has (no unused default encoder)
+    names = {k.split(".")[0] for k, _ in m.named_parameters()}
+    assert names == {"nb", "pi_head", "vf_head"}
+    dist = m.get_train_action_dist_cls().from_logits(outs[2][Columns.ACTION_DIST_INPUTS])
+    assert dist.sample().shape == (6, 2)
+
+
+def test_neighbourhood_rl_module_refuses_the_wrong_layout():
+    from gymnasium import spaces
+
+    from agents import percatom
+
+    spec = percatom.rllib_module_spec("local")
+    spec.observation_space = spaces.Box(-1, 1, (19,), np.float32)  # observation="global"
+    spec.action_space = spaces.Box(-1, 1, (2,), np.float32)
+    with pytest.raises(ConfigError, match="observation='global'"):
+        spec.build()
+    with pytest.raises(ConfigError, match="observation"):
+        percatom.rllib_module_spec("global")
+    with pytest.raises(ConfigError, match="rl_module_spec"):
+        cr.ppo_config(scene="pump", env_kwargs={"Nz": 3}, multi_agent=True,
+                      policy_kwargs={"net_arch": [8]},
+                      rl_module_spec=percatom.rllib_module_spec())  # fmt: skip
+
+
+def test_multi_agent_ppo_trains_the_neighbourhood_module(ray_local):
+    import torch
+
+    from agents import percatom
+
+    ac = cr.ppo_config(scene="pump", env_kwargs={"Nz": 3, "mu": 0.04, "n_cycles": 1,
+                                                 "observation": "local"},
+                       multi_agent=True, n_envs=2, seed=0,
+                       algo_kwargs={"n_steps": 32, "batch_size": 64, "n_epochs": 1},
+                       rl_module_spec=percatom.rllib_module_spec("local"))  # fmt: skip
+    algo = ac.build_algo()
+    try:
+        module = algo.get_module("shared")
+        assert type(module) is percatom.NeighbourhoodPPOModule
+        assert set(algo.env_runner.module.keys()) == {"shared"}
+        w0 = {k: p.detach().clone() for k, p in module.named_parameters()}
+        res = algo.train()
+        w1 = dict(algo.get_module("shared").named_parameters())
+        # the encoder itself learned (not only the heads)
+        assert any(not torch.equal(w0[k], w1[k]) for k in w0 if k.startswith("nb."))
+        assert res["env_runners"]["num_env_steps_sampled_lifetime"] >= 2 * 32
+    finally:
+        algo.stop()

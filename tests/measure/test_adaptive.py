@@ -330,3 +330,43 @@ def test_an_impact_lock_after_deactivation_is_refined_by_one_reapproach():
         assert abs(p.force / eq1 - 1.0) < 3e-4 and p.estimate <= 0.01
         assert p.steps - h0[2] < 0.5 * h0[2]
         assert v.size > 0 and not v.any()  # released modules in free flight, at rest
+
+
+def test_a_unique_force_held_by_unmobilised_friction_is_locked_not_budget():
+    """Pump Nz = 4 at mu = 0.3 (rigid frames) under the paper's rule, past its first dead
+    centre as the relaxation program with a 4x longer final approach leaves it: the
+    column kept a weak-bond self-stress from its last reconnection and is friction-locked
+    (a quarter of the rigid model's force). At every setting friction stays far from
+    mobilised, slower settings reproduce the force, and the contact set's wall force is
+    unique, so the point is certified as the force of that state (locked), not left in
+    budget."""
+    import dataclasses
+
+    import gymnasium as gym
+
+    from catomenv.measure.adaptive import measure_point
+
+    env = gym.make("catomenv/PumpActuator-v1", Nz=4, mu=0.3, task="push", w_energy=0.0,
+                   fidelity="rigid-frames", creep_s0=120.0, creep_steps=12000)  # fmt: skip
+    env.reset(seed=0)
+    a = np.zeros(env.action_space.shape, np.float32)
+    for _ in range(34):
+        env.step(a)
+    b = env.unwrapped.backend
+    p = measure_point(b.driver, b.cycle / 32, Refinement(tolerance=0.01))
+    d = p.diagnostics
+    assert p.status == "locked", (p.status, p.history)
+    assert d.unique and d.relaxed and d.friction_deficit > 0.5 and p.level >= 1
+    forces = [h[1] for h in p.history]
+    assert len(forces) >= 2 and abs(forces[-1] / forces[-2] - 1.0) <= 0.01
+    assert p.estimate <= 0.01 and np.isfinite(p.force) and p.force == p.measured
+    # the rigid model's force there is about four times larger: a locked state, not the
+    # mechanism's (the history's question, docs/guides/fidelity.md)
+    assert p.force < 0.5 * an.pump_force(b.driver.dH, R, TAU, 4, 0.3, 1)
+    # an independent solver finds the same force for that state: the implicit equilibrium
+    # at the same wall position
+    drv = b.driver
+    drv.approach = dataclasses.replace(drv.approach, solver="implicit")
+    q = drv.increment(0.0)
+    assert q.solver.status == "converged"
+    assert abs(q.force / p.force - 1.0) < 1e-4

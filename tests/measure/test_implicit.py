@@ -278,6 +278,50 @@ def test_implicit_env_steps_equal_the_relaxation(scene, kw):
     assert solved >= 8
 
 
+def _pump_rule_forces(**kw):
+    """Wall force per module (tau/r) of the paper's rule over one stroke (64 env steps,
+    two cycles) of the pump Nz = 4 at mu = 0.3 (push)."""
+    import gymnasium as gym
+
+    import catomenv  # noqa: F401  (registers the ids)
+
+    env = gym.make("catomenv/PumpActuator-v1", Nz=4, mu=0.3, task="push", w_energy=0.0, **kw)
+    env.reset(seed=0)
+    u = env.unwrapped
+    unit = u.backend.tau / u.backend.r
+    a = np.zeros(env.action_space.shape, np.float32)
+    out = []
+    for _ in range(64):
+        _, _, term, trunc, info = env.step(a)
+        out.append(info["force_per_module"] / unit)
+        if term or trunc:
+            break
+    env.close()
+    return np.array(out)
+
+
+@pytest.mark.slow
+def test_below_mu_bar_the_pump_passes_its_dead_centre_as_the_rigid_model():
+    """Pump Nz = 4 at mu = 0.3 < mu-bar = 0.316: the rigid model cannot wedge at any h
+    (Appendix, Remark on the pump), so the paper's rule keeps pushing through the straight
+    column and the second cycle repeats the first. The implicit solver on a fine path
+    (32 sub-increments per env step, 0.002 r) follows it: every step within 1 % of the
+    rigid model's force, except the two that end exactly at the straight column (dH = 2r,
+    4r: a contact set with a range of equilibria, indeterminate), and the second cycle
+    equal to the first. (On the env's coarse default path, one sub-increment per step,
+    the column locks there, as the relaxation program does at every speed measured.)"""
+    rigid = _pump_rule_forces(fidelity="analytic")
+    fine = _pump_rule_forces(fidelity="rigid-frames", solver="implicit", implicit_substeps=32)
+    assert fine.size == rigid.size == 64
+    dev = np.abs(fine / rigid - 1.0)
+    straight = [31, 63]
+    assert np.all(np.delete(dev, straight) < 1e-2), np.flatnonzero(dev >= 1e-2)
+    assert np.all(fine > 0.25)  # no lock: the wall is pushed at every step
+    first, second = fine[:31], fine[32:63]
+    assert np.max(np.abs(second / first - 1.0)) < 1e-3
+    assert abs(fine.sum() / rigid.sum() - 1.0) < 1e-2
+
+
 def test_env_info_carries_the_solver_evidence_at_reset_and_step():
     import gymnasium as gym
 
