@@ -984,7 +984,13 @@ def plot_curves(cfg: dict, r: dict) -> str | None:
 
 
 def write_report(cfg: dict, command: str) -> dict:
-    results = [x for t in cfg["tasks"] if (x := _load_task_result(cfg, t["name"]))]
+    """Rebuild the JSON and Markdown report from the per-task result files; a task's prose
+    (``why``, ``room``, ``note``) is the config's, the numbers the results'."""
+    results = []
+    for t in cfg["tasks"]:
+        x = _load_task_result(cfg, t["name"])
+        if x:
+            results.append({**x, **{k: t.get(k, "") for k in ("why", "room", "note")}})
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                                 text=True, check=False).stdout.strip()  # fmt: skip

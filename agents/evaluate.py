@@ -7,10 +7,13 @@ Usage::
 
 Config keys: ``env_id``, ``env_kwargs``, ``seeds`` (list, at least 5 by default),
 ``policies`` (mapping name -> spec), ``out``. A spec is ``fixed``, ``random``, a YAML
-schedule path (:func:`catomenv.baselines.load_schedule`), or ``ppo:PATH`` / ``sac:PATH``
-for a Stable-Baselines3 model file. Every policy is run through the same loop with
-``predict(obs, deterministic=True)``; episode ``k`` of every policy uses ``reset(seed=
-seeds[k])`` (the random policy is seeded with the same seed).
+schedule path (:func:`catomenv.baselines.load_schedule`), ``ppo:PATH`` / ``sac:PATH``
+for a Stable-Baselines3 model file, or ``rllib:DIR`` for an RLlib checkpoint (the
+``rllib_checkpoint`` directory that ``python -m agents.train`` with ``engine: rllib``
+writes, or its parent; :class:`catomenv.integrations.rllib.CheckpointPolicy`). Every
+policy is run through the same loop with ``predict(obs, deterministic=True)``; episode
+``k`` of every policy uses ``reset(seed=seeds[k])`` (the random policy is seeded with the
+same seed).
 
 Per episode (then mean and standard deviation over seeds):
 
@@ -35,7 +38,12 @@ reads the model's task from ``<model>.curve.json`` (written when it was trained 
 return of the fixed schedule, of the model (one deterministic episode each, as in the
 benchmark) and their ratio, next to the value the benchmark recorded. ``--converged`` (DEM
 tasks) also re-runs both action trajectories with the converged relaxation program (the
-benchmark's re-check) and prints those returns with their point statuses.
+benchmark's re-check) and prints those returns with their point statuses. An RLlib
+checkpoint (``python -m agents.train`` with ``engine: rllib``) runs the same way on a task
+it names::
+
+    python -m agents.evaluate --model OUT/rllib_checkpoint --task pump4-rigid-frames-mu0.3
+                              [--converged]
 """
 
 from __future__ import annotations
@@ -65,6 +73,10 @@ def load_policy(spec: str, seed: int):
         from stable_baselines3 import PPO, SAC
 
         return {"ppo": PPO, "sac": SAC}[algo].load(path, device="cpu")
+    if spec.startswith("rllib:"):
+        from catomenv.integrations.rllib import CheckpointPolicy
+
+        return CheckpointPolicy(spec.split(":", 1)[1])
     return make_policy(spec, seed)
 
 
@@ -188,7 +200,9 @@ def write_outputs(results: dict, out: str, title: str) -> None:
 def evaluate_model(model: str, benchmark: str = "configs/rl_benchmark.yaml",
                    converged: bool = False, task_name: str | None = None) -> dict:
     """Fixed schedule vs a benchmark model on its task (see the module docstring), or on
-    ``task_name``: a task that evaluates it zero-shot (``models_from``); returns
+    ``task_name``: a task that evaluates it zero-shot (``models_from``); an RLlib
+    checkpoint directory (``model``; :class:`catomenv.integrations.rllib.CheckpointPolicy`)
+    runs on the task ``task_name`` names (algo ``"rllib"``). Returns
     {"task", "algo", "fixed", "model", "ratio", "recorded"} and, with ``converged`` (a DEM
     task), "converged": both trajectories re-run open loop with the converged relaxation
     program ({"fixed", "model"}: return and point statuses,
@@ -199,14 +213,21 @@ def evaluate_model(model: str, benchmark: str = "configs/rl_benchmark.yaml",
     from agents import policies as P
     from catomenv.errors import ConfigError
 
-    meta_path = model[:-4] + ".curve.json" if model.endswith(".zip") else model + ".curve.json"
-    if not os.path.exists(model) or not os.path.exists(meta_path):
-        raise ConfigError(f"{model!r} (and its .curve.json) not found; train it with "
-                          "python -m agents.benchmark CONFIG --train")  # fmt: skip
-    with open(meta_path) as fh:
-        meta = json.load(fh)
     cfg = B.load_config(benchmark)
     tasks = {t["name"]: t for t in cfg["tasks"]}
+    rllib = os.path.isdir(model)
+    if rllib:  # an RLlib checkpoint: no curve.json, the task is named
+        if task_name is None:
+            raise ConfigError(f"--model {model!r} is an RLlib checkpoint directory: name its "
+                              f"--task (one of {sorted(tasks)})")  # fmt: skip
+        meta = {"task": task_name, "algo": "rllib"}
+    else:
+        meta_path = (model[:-4] if model.endswith(".zip") else model) + ".curve.json"
+        if not os.path.exists(model) or not os.path.exists(meta_path):
+            raise ConfigError(f"{model!r} (and its .curve.json) not found; train it with "
+                              "python -m agents.benchmark CONFIG --train")  # fmt: skip
+        with open(meta_path) as fh:
+            meta = json.load(fh)
     if meta.get("task") not in tasks:
         raise ConfigError(f"task {meta.get('task')!r} of {model!r} is not in {benchmark}")
     if task_name is not None:
@@ -217,7 +238,12 @@ def evaluate_model(model: str, benchmark: str = "configs/rl_benchmark.yaml",
     task = tasks[task_name or meta["task"]]
     env = B.make_env(task)
     algo = meta.get("algo", "ppo")
-    net = B._algo_class(algo).load(model, device="cpu")
+    if rllib:
+        from catomenv.integrations.rllib import CheckpointPolicy
+
+        net = CheckpointPolicy(model)
+    else:
+        net = B._algo_class(algo).load(model, device="cpu")
     fe = B.run_episode(env, P.Fixed(), 0, keep_actions=converged)
     me = B.run_episode(env, B.trained_policy(task, net, algo), 0, keep_actions=converged)
     f, m = fe["return"], me["return"]
@@ -252,7 +278,8 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description="Evaluate policies on a catomenv env")
     p.add_argument("config", nargs="?", help="YAML config, e.g. configs/eval_pump.yaml")
     p.add_argument("--model", default=None, help="a benchmark model .zip: evaluate it "
-                   "against the fixed schedule on its task")  # fmt: skip
+                   "against the fixed schedule on its task; or an RLlib checkpoint "
+                   "directory with --task")  # fmt: skip
     p.add_argument("--benchmark", default="configs/rl_benchmark.yaml",
                    help="the benchmark config of --model")  # fmt: skip
     p.add_argument("--task", default=None, help="with --model: the benchmark task to run it "

@@ -186,75 +186,6 @@ def _new_buffer(model):
 SAMPLINGS = ("curriculum", "random", "mixed")
 
 
-class ConcatRowsVecEnv:
-    """SB3 VecEnv of the rows of several per-catom vec envs side by side (one per size):
-    every step steps all of them, rows in order. All must have the same per-agent spaces
-    (any local mode does, whatever the size). ``seed(s)``: sub env ``k`` seeded
-    ``s + 1000 k`` (its copies ``s + 1000 k + c``)."""
-
-    def __new__(cls, venvs):
-        from stable_baselines3.common.vec_env.base_vec_env import VecEnv
-
-        class _Concat(VecEnv):
-            def __init__(self, venvs):
-                self.venvs = list(venvs)
-                sp = self.venvs[0].observation_space
-                for v in self.venvs[1:]:
-                    if v.observation_space.shape != sp.shape:
-                        raise ConfigError("ConcatRowsVecEnv: per-agent observation shapes "
-                                          f"differ ({sp.shape} vs "
-                                          f"{v.observation_space.shape})")  # fmt: skip
-                self.counts = [v.num_envs for v in self.venvs]
-                self.cuts = np.cumsum(self.counts)[:-1]
-                super().__init__(sum(self.counts), sp, self.venvs[0].action_space)
-
-            def reset(self):
-                obs = [v.reset() for v in self.venvs]
-                self.reset_infos = [i for v in self.venvs for i in v.reset_infos]
-                return np.concatenate(obs)
-
-            def seed(self, seed=None):
-                return [x for k, v in enumerate(self.venvs)
-                        for x in v.seed(None if seed is None else seed + 1000 * k)]
-
-            def step_async(self, actions):
-                for v, a in zip(self.venvs, np.split(np.asarray(actions), self.cuts)):
-                    v.step_async(a)
-
-            def step_wait(self):
-                out = [v.step_wait() for v in self.venvs]
-                self.reset_infos = [i for v in self.venvs for i in v.reset_infos]
-                return (np.concatenate([o[0] for o in out]),
-                        np.concatenate([o[1] for o in out]),
-                        np.concatenate([o[2] for o in out]),
-                        [i for o in out for i in o[3]])  # fmt: skip
-
-            def close(self):
-                for v in self.venvs:
-                    v.close()
-
-            def get_attr(self, name, indices=None):
-                vals = [x for v in self.venvs for x in v.get_attr(name)]
-                return vals if indices is None else [vals[i] for i in self._get_indices(indices)]
-
-            def set_attr(self, name, value, indices=None):
-                for v in self.venvs:
-                    v.set_attr(name, value)
-
-            def env_method(self, name, *args, indices=None, **kwargs):
-                vals = [x for v in self.venvs for x in v.env_method(name, *args, **kwargs)]
-                return vals if indices is None else [vals[i] for i in self._get_indices(indices)]
-
-            def env_is_wrapped(self, wrapper_class, indices=None):
-                vals = [x for v in self.venvs for x in v.env_is_wrapped(wrapper_class)]
-                return vals if indices is None else [vals[i] for i in self._get_indices(indices)]
-
-            def get_images(self):
-                return []
-
-        return _Concat(venvs)
-
-
 def train_run(task: dict, run: dict, seed: int, train: dict, path: str,
               progress=print) -> dict:  # fmt: skip
     """Train one per-catom PPO (``run``: arch, sizes, failed_modules, observation,
@@ -270,14 +201,13 @@ def train_run(task: dict, run: dict, seed: int, train: dict, path: str,
       ``failed_modules`` may then be a list of fractions, one drawn per rollout too (the
       modules that fail drawn at every reset, as the env option does);
     * ``"mixed"``: one vec env holding copies of every size side by side
-      (:class:`ConcatRowsVecEnv`; ``round(rows / n)`` copies, at least 1, per size), so
-      every rollout and minibatch mixes the sizes; each copy keeps its size.
+      (:class:`catomenv.integrations.sb3.ConcatRowsVecEnv`; ``round(rows / n)`` copies, at
+      least 1, per size), so every rollout and minibatch mixes the sizes; each copy keeps
+      its size.
     """
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.utils import set_random_seed
-
-    from catomenv.validation import check_choice
 
     from . import percatom
 
@@ -285,7 +215,7 @@ def train_run(task: dict, run: dict, seed: int, train: dict, path: str,
     set_random_seed(seed)
     arch = run.get("arch", "neighbourhood")
     obs_mode = run.get("observation") or percatom.ARCHS[arch] or "local"
-    sampling = check_choice("sampling", run.get("sampling") or "curriculum", SAMPLINGS)
+    sampling = check_run_sampling(f"run {run.get('name')}", run)
     sizes = list(run["sizes"])
     total = int(run.get("agent_steps", train["agent_steps"]))
     n_steps = int(run.get("n_steps", train["n_steps"]))  # env steps per copy and rollout
@@ -294,9 +224,6 @@ def train_run(task: dict, run: dict, seed: int, train: dict, path: str,
 
     fails = run.get("failed_modules")
     fracs = list(fails) if isinstance(fails, (list, tuple)) else None
-    if fracs is not None and sampling != "random":
-        raise ConfigError(f"run {run['name']}: failed_modules = {fails} (a list of fractions "
-                          "drawn per rollout) needs sampling: random")  # fmt: skip
 
     def kw_of(size, frac=None if fracs else fails):
         kw = {**task["env_kwargs"], task["size_key"]: size, "observation": obs_mode}
@@ -330,6 +257,8 @@ def train_run(task: dict, run: dict, seed: int, train: dict, path: str,
 
     if sampling == "mixed":
         from stable_baselines3.common.vec_env import VecMonitor
+
+        from catomenv.integrations.sb3 import ConcatRowsVecEnv
 
         parts = [venv_of(size, seed + 1000 * k) for k, size in enumerate(sizes)]
         venv = VecMonitor(ConcatRowsVecEnv([p[0].venv for p in parts]))
@@ -432,15 +361,61 @@ def load_config(path: str) -> dict:
             check_keys(f"{path}: {t['name']} run {r.get('name')}", r,
                        ("name", "arch", "sizes", "failed_modules", "observation",
                         "agent_steps", "seeds", "sampling", "n_steps"))  # fmt: skip
-            if r.get("sampling") is not None:
-                from catomenv.validation import check_choice
-
-                check_choice(f"{t['name']} run {r['name']}: sampling", r["sampling"],
-                             SAMPLINGS)  # fmt: skip
-            if isinstance(r.get("failed_modules"), list) and r.get("sampling") != "random":
-                raise ConfigError(f"{path}: {t['name']} run {r['name']}: failed_modules as "
-                                  "a list needs sampling: random")  # fmt: skip
+            check_run_sampling(f"{path}: {t['name']} run {r['name']}", r)
+    for k, item in enumerate((cfg.get("dem") or {}).get("rows", [])):
+        check_dem_row(f"{path}: dem row {k}", item, cfg)
     return cfg
+
+
+#: fidelities of a DEM check row (" converged": the RL benchmark's converged program)
+DEM_ROW_FIDELITIES = ("rigid-frames", "elastic", "rigid-frames converged",
+                      "elastic converged")  # fmt: skip
+
+
+def check_dem_row(where: str, item: dict, cfg: dict) -> None:
+    """A ``dem.rows`` entry: its task and run exist, ``seed`` (an int) or ``seeds`` (a
+    list), fidelities from :data:`DEM_ROW_FIDELITIES`, ``sets`` a list of env kwargs."""
+    from catomenv.validation import check_choice, check_keys
+
+    check_keys(where, item, ("task", "run", "seed", "seeds", "fidelities", "sets"))
+    task = next((t for t in cfg["tasks"] if t["name"] == item.get("task")), None)
+    if task is None:
+        raise ConfigError(f"{where}: task {item.get('task')!r} not in "
+                          f"{[t['name'] for t in cfg['tasks']]}")  # fmt: skip
+    runs = [r["name"] for r in task["runs"]]
+    if item.get("run") not in runs:
+        raise ConfigError(f"{where}: run {item.get('run')!r} not in {runs}")
+    if "seed" in item and "seeds" in item:
+        raise ConfigError(f"{where}: give seed or seeds, not both")
+    for s in dem_row_seeds(item):
+        if not isinstance(s, int) or s < 0:
+            raise ConfigError(f"{where}: seed {s!r}; allowed: an int >= 0")
+    for f in item.get("fidelities") or []:
+        check_choice(f"{where}: fidelity", f, DEM_ROW_FIDELITIES)
+    if not item.get("fidelities") or not item.get("sets"):
+        raise ConfigError(f"{where}: fidelities and sets must each list at least one entry")
+    for st in item["sets"]:
+        if not isinstance(st, dict) or not st:
+            raise ConfigError(f"{where}: sets entry {st!r}; allowed: a mapping of env kwargs")
+
+
+def dem_row_seeds(item: dict) -> list:
+    """The seeds of a ``dem.rows`` entry (``seeds``, else ``[seed]``, default [0])."""
+    return list(item["seeds"]) if "seeds" in item else [item.get("seed", 0)]
+
+
+def check_run_sampling(where: str, run: dict) -> str:
+    """A run's ``sampling`` (one of :data:`SAMPLINGS`, default ``"curriculum"``); a list of
+    failed fractions (drawn per rollout) needs ``sampling: random``. Returns the sampling."""
+    from catomenv.validation import check_choice
+
+    sampling = check_choice(f"{where}: sampling", run.get("sampling") or "curriculum",
+                            SAMPLINGS)  # fmt: skip
+    fails = run.get("failed_modules")
+    if isinstance(fails, (list, tuple)) and sampling != "random":
+        raise ConfigError(f"{where}: failed_modules = {list(fails)} (a list of fractions "
+                          "drawn per rollout) needs sampling: random")  # fmt: skip
+    return sampling
 
 
 def model_path(cfg: dict, task: dict, run: dict, seed: int) -> str:
@@ -564,55 +539,84 @@ def retention(r_transfer, r_rule, r_at):
     return (r_transfer - r_rule) / (r_at - r_rule)
 
 
+def _size_label(sets: dict) -> str:
+    return ", ".join(f"{k}={v}" for k, v in sets.items())
+
+
 def dem_check(cfg: dict, results: dict, progress=print) -> list:  # noqa: C901
     """The shipped per-catom models at the DEM fidelities (``cfg["dem"]``): each row a
-    model, a size, a fidelity, ``episodes`` episodes of policy and rule; with
-    ``converged: true`` the converged program of the RL benchmark
-    (:func:`agents.benchmark.use_converged_program`)."""
+    model, a size (env kwargs ``sets``, which may also give ``failed_modules`` as module
+    indices), a fidelity, one deterministic episode of policy and rule; a fidelity ending in
+    `` converged`` runs the converged program of the RL benchmark
+    (:func:`agents.benchmark.use_converged_program`). Each row records the env's ``solver``;
+    rows of ``results["dem"]`` measured with the same key and solver are reused (the DEM env
+    is deterministic)."""
+    from catomenv.defaults import env_dem_defaults
+
     rows = []
     spec = cfg.get("dem") or {}
-    done = {(r["task"], r["run"], r["seed"], r["size"], r["fidelity"]): r
-            for r in results.get("dem", [])}  # fmt: skip
+    done = {(r["task"], r["run"], r["seed"], r["size"], r["fidelity"],
+             r.get("solver", "relax")): r for r in results.get("dem", [])}  # fmt: skip
     for item in spec.get("rows", []):
         task = next(t for t in cfg["tasks"] if t["name"] == item["task"])
         run = next(r for r in task["runs"] if r["name"] == item["run"])
-        p = model_path(cfg, task, run, item.get("seed", 0))
-        if not os.path.exists(p):
-            progress(f"  dem: missing {p}")
-            continue
-        model, meta = load_model(p), sidecar(p)
-        for fid in item["fidelities"]:
-            for sets in item["sets"]:
-                conv = fid.endswith(" converged")
-                f = fid.replace(" converged", "")
-                size = ", ".join(f"{k}={v}" for k, v in sets.items())
-                old = done.get((task["name"], run["name"], item.get("seed", 0), size, fid))
-                if old is not None:  # measured already (deterministic)
-                    rows.append(old)
-                    continue
-                kw = {**meta["env_kwargs"], "observation": meta["observation"], **sets,
-                      "fidelity": f, "failed_modules": None}  # fmt: skip
-                t0 = time.perf_counter()
-                rec = {"task": task["name"], "run": run["name"], "seed": item.get("seed", 0),
-                       "size": size, "fidelity": fid}  # fmt: skip
-                for who in ("policy", "rule"):
-                    env = make_env(task["scene"], kw)
-                    if conv:
-                        from .benchmark import use_converged_program
+        for seed in dem_row_seeds(item):
+            p = model_path(cfg, task, run, seed)
+            if not os.path.exists(p):
+                progress(f"  dem: missing {p}")
+                continue
+            model, meta = load_model(p), sidecar(p)
+            for fid in item["fidelities"]:
+                for sets in item["sets"]:
+                    conv = fid.endswith(" converged")
+                    f = fid.replace(" converged", "")
+                    kw = {**meta["env_kwargs"], "observation": meta["observation"],
+                          "failed_modules": None, **sets, "fidelity": f}  # fmt: skip
+                    solver = kw.get("solver", env_dem_defaults(task["scene"])["solver"])
+                    size = _size_label(sets)
+                    old = done.get((task["name"], run["name"], seed, size, fid, solver))
+                    if old is not None:  # measured already (deterministic)
+                        rows.append({**old, "solver": solver})
+                        continue
+                    t0 = time.perf_counter()
+                    rec = {"task": task["name"], "run": run["name"], "seed": seed,
+                           "size": size, "fidelity": fid, "solver": solver}  # fmt: skip
+                    for who in ("policy", "rule"):
+                        env = make_env(task["scene"], kw)
+                        if conv:
+                            from .benchmark import use_converged_program
 
-                        use_converged_program(env)
-                    act = PerCatomPolicy(model, env) if who == "policy" else None
-                    ep = run_episode(env, act, 0)
-                    rec[who] = {"return": ep["return"], "steps": ep["steps"],
-                                "force_per_working": ep["force_per_working"],
-                                "end": ep["end"]}  # fmt: skip
-                    env.close()
-                rec["wall_s"] = time.perf_counter() - t0
-                rows.append(rec)
-                progress(f"  dem {task['name']} {run['name']} {fid} {size}: "
-                         f"policy {rec['policy']['return']:.3f} rule "
-                         f"{rec['rule']['return']:.3f} ({rec['wall_s']:.0f} s)")  # fmt: skip
+                            use_converged_program(env)
+                        act = PerCatomPolicy(model, env) if who == "policy" else None
+                        ep = run_episode(env, act, 0)
+                        rec[who] = {"return": ep["return"], "steps": ep["steps"],
+                                    "force_per_working": ep["force_per_working"],
+                                    "end": ep["end"]}  # fmt: skip
+                        env.close()
+                    rec["wall_s"] = time.perf_counter() - t0
+                    rows.append(rec)
+                    progress(f"  dem {task['name']} {run['name']} s{seed} {fid} {size}: "
+                             f"policy {rec['policy']['return']:.3f} rule "
+                             f"{rec['rule']['return']:.3f} ({rec['wall_s']:.0f} s)")  # fmt: skip
     return rows
+
+
+def dem_summary(rows: list) -> list:
+    """The DEM check's rows grouped over seeds: per (task, run, fidelity, size) the rule's
+    return (one value: the rule does not depend on the seed), the policies' mean, std and
+    number of seeds, and how many seeds beat the rule."""
+    groups: dict = {}
+    for r in rows:
+        groups.setdefault((r["task"], r["run"], r["fidelity"], r["size"]), []).append(r)
+    out = []
+    for (task, run, fid, size), rs in groups.items():
+        pol = [r["policy"]["return"] for r in rs]
+        rule = [r["rule"]["return"] for r in rs]
+        out.append({"task": task, "run": run, "fidelity": fid, "size": size,
+                    "rule": float(np.mean(rule)), "rule_spread": float(np.ptp(rule)),
+                    "policy": _stats(pol),
+                    "above_rule": int(sum(p > q for p, q in zip(pol, rule)))})  # fmt: skip
+    return out
 
 
 def bench(cfg: dict, do_train: bool, tasks=None, skip_dem=False, progress=print) -> dict:
@@ -746,10 +750,21 @@ def report_markdown(cfg: dict, doc: dict) -> str:
     if doc.get("dem"):
         L += ["## DEM check", "", "The shipped models at the DEM fidelities on the sizes "
               "the DEM affords, one deterministic episode each of the policy and of the "
-              "rule (the DEM env has no randomness); `converged`: the self-checking program "
-              "of the RL benchmark (agents/benchmark.py use_converged_program, tolerance 1 "
-              "%). For the pump, rigid-frames and elastic are the same DEM model (the RL "
-              "benchmark's note), so their rows agree.", "",
+              "rule per seed (the DEM env has no randomness; failed modules, where a row "
+              "has them, are given as indices), the env's default solver (`relax`); "
+              "`converged`: the self-checking program of the RL benchmark "
+              "(agents/benchmark.py use_converged_program, tolerance 1 %). For the pump, "
+              "rigid-frames and elastic are the same DEM model (the RL benchmark's note), "
+              "so their rows agree. Over the seeds (`above`: seeds whose policy beats the "
+              "rule):", "",
+              "| task | run | fidelity | size | rule | policy (mean ± std) | seeds | above |",
+              "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+        for g in dem_summary(doc["dem"]):
+            L.append(f"| {g['task']} | {g['run']} | {g['fidelity']} | {g['size']} | "
+                     f"{g['rule']:.3f} | {g['policy']['mean']:.3f} ± "
+                     f"{g['policy']['std']:.3f} | {g['policy']['n']} | "
+                     f"{g['above_rule']}/{g['policy']['n']} |")  # fmt: skip
+        L += ["", "Every episode:", "",
               "| task | run | seed | fidelity | size | rule | policy | policy - rule | "
               "steps | wall s |", "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
         for r in doc["dem"]:

@@ -65,8 +65,16 @@ findings: >
   Nz = 6 with 30 % (0.27 against 2.59); trained with the size and the failed fraction
   (0, 0.1, 0.2, 0.3) drawn per rollout (nb-fail-random, 5 seeds) it beats the rule at
   every size and at every failed fraction, at the price of a smaller gain without
-  failures (Nz = 6: 8.81 against nb's 17.03). The DEM check rows are those of the
-  earlier models (the new models were evaluated on the analytic fidelity only).
+  failures (Nz = 6: 8.81 against nb's 17.03). In the DEM (pump Nz = 4-10, square 4x1
+  and 8x2, 5 seeds each, the converged re-check where run): nb-fail-random beats the rule
+  with every seed at every pump size, also with modules 3 and 7 of 10 failed; the square
+  lift policy trained at 4x1 (nb-200k) beats it with every seed at 4x1 and zero-shot at
+  8x2 (elastic 12.44 +- 1.75 against -3.57); the pump energy policy trained at Nz = 6 (nb)
+  beats it on the mean at every size (4 or 5 of 5 seeds). The pump energy policies trained
+  with random sizes, the best on the analytic fidelity, do not survive the change of
+  model at the small sizes: at Nz = 4 nb-random-400k returns 6.59 +- 1.40 converged
+  against the rule's 7.66 (analytic 9.02 against 7.95), nb-random-progress-400k 4.74 +-
+  2.05; at Nz = 10 both stay above the rule on the mean.
 seeds: 5
 models_dir: agents/models/transfer
 out_json: docs/transfer.json
@@ -190,18 +198,25 @@ tasks:
                runs: [nb, nb-fail, nb-random, nb-fail-random],
                episodes: 5, bond: hold}
 dem:
+  # one deterministic episode per seed of policy and rule; "converged": the RL benchmark's
+  # converged program; failed_modules in a set: module indices (deterministic)
   rows:
     - {task: pump-energy, run: nb, seed: 0, fidelities: [rigid-frames, elastic, elastic converged],
        sets: [{Nz: 4}, {Nz: 6}, {Nz: 10}]}
-    - {task: pump-energy, run: nb, seed: 1, fidelities: [elastic, elastic converged],
+    - {task: pump-energy, run: nb, seeds: [1, 2, 3, 4], fidelities: [elastic, elastic converged],
        sets: [{Nz: 4}, {Nz: 6}, {Nz: 10}]}
-    - {task: pump-energy, run: nb, seed: 2, fidelities: [elastic, elastic converged],
-       sets: [{Nz: 4}, {Nz: 6}, {Nz: 10}]}
-    - {task: pump-energy, run: nb, seed: 3, fidelities: [elastic, elastic converged],
-       sets: [{Nz: 4}, {Nz: 6}, {Nz: 10}]}
-    - {task: pump-energy, run: nb, seed: 4, fidelities: [elastic, elastic converged],
-       sets: [{Nz: 4}, {Nz: 6}, {Nz: 10}]}
+    - {task: pump-energy, run: nb-random-progress-400k, seeds: [0, 1, 2, 3, 4],
+       fidelities: [elastic, elastic converged], sets: [{Nz: 4}, {Nz: 6}, {Nz: 10}]}
+    - {task: pump-energy, run: nb-random-400k, seeds: [0, 1, 2, 3, 4],
+       fidelities: [elastic, elastic converged], sets: [{Nz: 4}, {Nz: 6}, {Nz: 10}]}
     - {task: pump-lift-energy, run: nb, seed: 0, fidelities: [elastic, elastic converged],
        sets: [{Nz: 4}, {Nz: 6}, {Nz: 10}]}
+    - {task: pump-lift-energy, run: nb-fail-random, seeds: [0, 1, 2, 3, 4],
+       fidelities: [elastic, elastic converged],
+       sets: [{Nz: 4}, {Nz: 6}, {Nz: 10}, {Nz: 10, failed_modules: [3, 7]}]}
     - {task: square-lift-energy, run: nb, seed: 0, fidelities: [elastic],
        sets: [{Nz: 4, Nx: 1}, {Nz: 8, Nx: 2}]}
+    - {task: square-lift-energy, run: nb-200k, seeds: [0, 1, 2, 3, 4],
+       fidelities: [rigid-frames, elastic, elastic converged], sets: [{Nz: 4, Nx: 1}]}
+    - {task: square-lift-energy, run: nb-200k, seeds: [0, 1, 2, 3, 4],
+       fidelities: [rigid-frames, elastic], sets: [{Nz: 8, Nx: 2}]}

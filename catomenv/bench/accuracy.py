@@ -207,13 +207,28 @@ def measure_forces(cfg, fidelity: str) -> dict:
     n = a["dH_m"].size
     return {
         "dH": a["dH_m"],
-        "lifting": a["lifting_N"],
+        # the forces as measured: the self-checking program reports no force (NaN) at a
+        # point it does not certify; the error is that of the measured number, and the
+        # uncertified points are counted apart
+        "lifting": a.get("lifting_measured_N", a["lifting_N"]),
         "dH_yield": a.get("dH_yield_m", np.full(n, np.nan)),
-        "yield": a.get("yield_N", np.full(n, np.nan)),
+        "yield": a.get("yield_measured_N", a.get("yield_N", np.full(n, np.nan))),
+        "uncertified": uncertified(a),
         "wall_s": wall,
         "cpu_s": cpu,
         "steps": int(curve.steps),
     }
+
+
+def uncertified(columns: dict) -> int:
+    """Measured points whose status is neither converged nor refined (lifting and yield;
+    a point not measured has an empty status)."""
+    n = 0
+    for kind in ("lifting", "yield"):
+        st = columns.get(f"{kind}_status")
+        if st is not None:
+            n += sum(1 for x in st if str(x) not in ("", "converged", "refined"))
+    return n
 
 
 def force_vector(res: dict) -> np.ndarray:
@@ -356,6 +371,9 @@ def _markdown(rows: list[dict], meta: dict) -> str:
         "also given; kernels compiled beforehand; Yade's time is its own wall clock).",
         "'error off 2r': the same norm over the points farther than 0.3 r from a multiple of",
         "2r, where the paper (Sec. 4.2) places the frame-elasticity discrepancy.",
+        "Forces: the measured ones (`*_measured_N`), also where the configs' self-checking",
+        "program certifies no force (it then reports NaN); 'points not certified' counts",
+        "them (status indeterminate, jammed, wedged, locked or budget).",
         "Pareto front (no setting both faster and more accurate): marked **yes**.",
         "",
         f"Run: {meta['date']}, quick = {meta['quick']}, total {meta['total_s']:.0f} s.",
@@ -367,8 +385,8 @@ def _markdown(rows: list[dict], meta: dict) -> str:
             f"## {sc}: {info['config']} ({info['desc']})",
             "",
             "| level | setting | overrides | CPU time (s) | wall (s) | error | error off 2r "
-            "| speed-up vs elastic/default | DEM steps | Pareto |",
-            "|---|---|---|---|---|---|---|---|---|---|",
+            "| speed-up vs elastic/default | DEM steps | points not certified | Pareto |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in rows:
             if r["scene"] != sc:
@@ -381,7 +399,7 @@ def _markdown(rows: list[dict], meta: dict) -> str:
                 f"| {r['level']} | {r['setting']} | {ov} | {r['time_s']:.3g} | {r['wall_s']:.3g} "
                 f"| {err} | {_pct(r['error_off2r'])} | "
                 f"{'-' if sp is None else f'{sp:.3g}x'} | {r['steps']} | "
-                f"{'**yes**' if r['pareto'] else ''} |"
+                f"{r.get('uncertified', '-')} | {'**yes**' if r['pareto'] else ''} |"
             )
         lines.append("")
     lines += meta.get("notes", [])
@@ -459,6 +477,7 @@ def run(args) -> dict:
                 "error_off2r": 0.0 if (level, name) == ("elastic", "ref") else rel_l2(
                     force_vector(res)[off], ref[off]),
                 "steps": int(res["steps"]),
+                "uncertified": int(res.get("uncertified", 0)),
                 "speedup_vs_elastic_default": t_def / max(res["cpu_s"], 1e-12),
                 "lifting_N": [float(x) for x in res["lifting"]],
                 "yield_N": [float(x) for x in res["yield"]],

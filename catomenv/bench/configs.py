@@ -235,8 +235,68 @@ def add_arguments(p):
     p.add_argument("--reconcile", type=int, default=0, metavar="ROUNDS",
                    help="also time the M-I per-point figures side by side (bench points, "
                         "run_program as shipped / fixed, measure_curve), ROUNDS rounds")
+    p.add_argument("--solvers", default="relax",
+                   help="comma list of program.solver values run side by side (relax, "
+                        "implicit); the first is the row's main block, Yade runs once")
     p.add_argument("--out", default="out/bench/configs",
                    help="output directory (bench.json, bench.md)")
+
+
+def parse_solvers(text: str) -> list[str]:
+    """``--solvers``: a comma list of distinct :data:`catomenv.defaults.SOLVERS`."""
+    from ..defaults import SOLVERS
+    from ..errors import ConfigError
+
+    names = [x.strip() for x in str(text).split(",") if x.strip()]
+    if not names or len(set(names)) != len(names) or any(n not in SOLVERS for n in names):
+        raise ConfigError(f"--solvers = {text!r}; allowed: a comma list of distinct values "
+                          f"from {list(SOLVERS)}")  # fmt: skip
+    return names
+
+
+#: statuses of a point that the self-checking program certifies
+CERTIFIED = ("converged", "refined")
+
+
+def solver_agreement(ref: dict, other: dict, tol: float) -> dict:
+    """Point by point, the forces of two solvers' runs of one config (``measure_curve``
+    columns): over the points ``ref`` certifies (status in :data:`CERTIFIED`, both forces
+    finite) the relative difference |F - F_ref| / max(|F_ref|, 1e-3 max |F_ref|) (N / N),
+    its median and maximum, the points above ``tol`` (the config's tolerance) with their
+    statuses; and for every point ``ref`` does not certify, the other run's status."""
+    import numpy as np
+
+    diffs, above, flagged = [], [], []
+    for kind, fcol in (("lifting", "lifting_N"), ("yield", "yield_N")):
+        fr, fo = np.asarray(ref.get(fcol, [])), np.asarray(other.get(fcol, []))
+        sr, so = ref.get(f"{kind}_status"), other.get(f"{kind}_status")
+        if sr is None or so is None or len(fr) != len(fo):
+            continue
+        scale = 1e-3 * float(np.nanmax(np.abs(fr))) if np.isfinite(fr).any() else 0.0
+        dh = ref.get("dH_m" if kind == "lifting" else "dH_yield_m")
+        for k in range(len(fr)):
+            if str(sr[k]) == "":  # a point not measured (the skipped yield point)
+                continue
+            at = {"kind": kind, "dH_m": float(dh[k]), "ref_status": str(sr[k]),
+                  "status": str(so[k]), "ref_N": float(fr[k]), "N": float(fo[k])}  # fmt: skip
+            if str(sr[k]) not in CERTIFIED:
+                flagged.append(at)
+                continue
+            if not (np.isfinite(fr[k]) and np.isfinite(fo[k])):
+                continue
+            d = abs(fo[k] - fr[k]) / max(abs(fr[k]), scale, 1e-300)
+            diffs.append(d)
+            if d > tol:
+                above.append({**at, "rel": float(d)})
+    return {
+        "certified": len(diffs),
+        "median_rel": float(np.median(diffs)) if diffs else None,
+        "max_rel": float(max(diffs)) if diffs else None,
+        "tolerance": float(tol),
+        "above_tolerance": above,
+        "ref_flagged": flagged,
+        "ref_flagged_also_flagged": sum(1 for f in flagged if f["status"] not in CERTIFIED),
+    }
 
 
 def check_args(args, known: list[str]) -> tuple[list[str], set[str]]:
@@ -244,6 +304,7 @@ def check_args(args, known: list[str]) -> tuple[list[str], set[str]]:
     from ..validation import check_int, check_real
 
     names = parse_configs(args.configs, known)
+    parse_solvers(getattr(args, "solvers", "relax"))
     check_int("--yade-points", args.yade_points, 1, 50)
     check_int("--reconcile", getattr(args, "reconcile", 0), 0, 100)
     check_int("--repeat", getattr(args, "repeat", 1), 1, 20)
@@ -261,12 +322,18 @@ def _cfg(name, **over):
     return cfg.with_overrides(over) if over else cfg
 
 
-def run_in_process(name: str) -> tuple[dict, dict]:
-    """measure_curve on the shipped config after a 2-point warm-up; (block, details)."""
+def _solver_over(solver: str | None) -> dict:
+    return {} if solver is None else {"program.solver": solver}
+
+
+def run_in_process(name: str, solver: str | None = None) -> tuple[dict, dict]:
+    """measure_curve on the shipped config (``program.solver = solver`` if given) after a
+    2-point warm-up; (block, details: info, driver, columns)."""
     from ..measure import measure_curve
 
-    measure_curve(_cfg(name, **{"program.n_points": 2}))  # warm-up: kernels loaded
-    cfg = _cfg(name)
+    over = _solver_over(solver)
+    measure_curve(_cfg(name, **{"program.n_points": 2}, **over))  # warm-up: kernels loaded
+    cfg = _cfg(name, **over)
     clock = PointClock()
     w0, c0 = time.perf_counter(), time.process_time()
     cols, info = measure_curve(cfg, snapshots=clock)
@@ -278,7 +345,7 @@ def run_in_process(name: str) -> tuple[dict, dict]:
     block["statuses"] = {k: v for k, v in info.items() if k.startswith(("lifting_", "yield_"))}
     block["released"] = clock.points[-1]["released"] if clock.points else 0
     drv = clock.driver
-    details = {"info": info, "drv": drv}
+    details = {"info": info, "drv": drv, "cols": cols}
     return block, details
 
 
@@ -315,14 +382,17 @@ def run_cli(name: str, cold: bool) -> dict:
     }
 
 
-def run_ours_fixed(name: str, k: int) -> tuple[dict, list[dict], object]:
-    """The first k measured forces of the fixed program; (block, points, driver)."""
+def run_ours_fixed(name: str, k: int, solver: str | None = None) -> tuple[dict, list, object]:
+    """The first k measured forces of the fixed program (``program.solver = solver`` if
+    given); (block, points, driver)."""
     from ..measure.quasistatic import run_program
     from ..scenes import build_scene
 
-    cfg = _cfg(name, **{"program.tolerance": 0.0})
+    over = _solver_over(solver)
+    cfg = _cfg(name, **{"program.tolerance": 0.0}, **over)
     scene = build_scene(cfg)
-    run_program(_cfg(name, **{"program.tolerance": 0.0, "program.n_points": 1}))  # warm-up
+    run_program(_cfg(name, **{"program.tolerance": 0.0, "program.n_points": 1},
+                     **over))  # warm-up  # fmt: skip
     clock = PointClock(limit=k)
     w0, c0 = time.perf_counter(), time.process_time()
     try:
@@ -391,9 +461,22 @@ def fixed_prefix(pts: list[dict], n: int) -> dict:
     return per_point_block(n, p["wall_s"], p["cpu_s"], p["steps_total"])
 
 
+def _fixed_runs(name: str, args, solver: str | None):
+    runs = [run_ours_fixed(name, args.yade_points, solver)
+            for _ in range(getattr(args, "repeat", 1))]  # fmt: skip
+    fx, pts, fdrv = min(runs, key=lambda x: x[0]["cpu_s"])
+    fx["repeat_cpu_s"] = [x[0]["cpu_s"] for x in runs]
+    if any(x[1][-1]["steps_total"] != pts[-1]["steps_total"] for x in runs):
+        raise RuntimeError(f"{name}: the fixed program is not deterministic")
+    fx["points"] = pts
+    return fx, pts, fdrv
+
+
 def bench_config(name: str, args, cold: bool, yade: bool) -> dict:
-    cfg = _cfg(name)
-    ip, det = run_in_process(name)
+    solvers = parse_solvers(getattr(args, "solvers", "relax"))
+    main = solvers[0] if len(solvers) > 1 or solvers != ["relax"] else None
+    cfg = _cfg(name, **_solver_over(main))
+    ip, det = run_in_process(name, main)
     drv, info = det["drv"], det["info"]
     row = {
         "config": name,
@@ -406,6 +489,7 @@ def bench_config(name: str, args, cold: bool, yade: bool) -> dict:
             "n_points": int(cfg.program.n_points),
             "tolerance": float(cfg.program.tolerance),
             "self_checking": bool(cfg.program.tolerance > 0),
+            "solver": cfg.program.solver,
             "creep_profile": drv.approach.creep_profile,
             "creep_steps": int(drv.creep_steps),
             "creep_m": float(drv.creep),
@@ -426,13 +510,19 @@ def bench_config(name: str, args, cold: bool, yade: bool) -> dict:
                 row["cli"]["cold"] = run_cli(name, cold=True)
         except Exception as exc:  # a failed run is a result of the bench, not its end
             row["cli"]["error"] = f"{type(exc).__name__}: {exc}"
-    runs = [run_ours_fixed(name, args.yade_points) for _ in range(getattr(args, "repeat", 1))]
-    fx, pts, fdrv = min(runs, key=lambda x: x[0]["cpu_s"])
-    fx["repeat_cpu_s"] = [x[0]["cpu_s"] for x in runs]
-    if any(x[1][-1]["steps_total"] != pts[-1]["steps_total"] for x in runs):
-        raise RuntimeError(f"{name}: the fixed program is not deterministic")
+    fx, pts, fdrv = _fixed_runs(name, args, main)
     row["ours_fixed"] = fx
-    row["ours_fixed"]["points"] = pts
+    others = {}
+    for sv in solvers[1:]:
+        oip, odet = run_in_process(name, sv)
+        ofx, _, _ = _fixed_runs(name, args, sv)
+        others[sv] = {"in_process": oip, "ours_fixed": ofx,
+                      "agreement": solver_agreement(det["cols"], odet["cols"],
+                                                    cfg.program.tolerance or 0.01),
+                      "speedup_in_process_cpu": ip["ms_per_point_cpu"] / oip["ms_per_point_cpu"],
+                      "speedup_fixed_cpu": fx["ms_per_point_cpu"] / ofx["ms_per_point_cpu"]}
+    if others:
+        row["solvers"] = others
     if yade:
         try:
             y = run_yade_on(name, pts, fdrv, args.yade_budget)
@@ -444,6 +534,11 @@ def bench_config(name: str, args, cold: bool, yade: bool) -> dict:
             ours_n = fixed_prefix(pts, n)
             row["ours_fixed"]["first_n"] = ours_n
             row["ratios"] = ratios(ours_n, y["with_settle"])
+            for o in others.values():
+                opts = o["ours_fixed"]["points"]
+                if len(opts) >= n:
+                    o["ours_fixed"]["first_n"] = on = fixed_prefix(opts, n)
+                    o["ratios"] = ratios(on, y["with_settle"])
     return row
 
 
@@ -576,6 +671,9 @@ def format_tables(results: dict) -> str:
             f"{_f(ra.get('cpu_per_point_no_reconnect'), '{:8.1f}')} "
             f"{ra['steps_per_point']:7.3f} {_f(y.get('max_rel_force_diff'), '{:8.2e}')}"
         )  # fmt: skip
+    if any(r.get("solvers") for r in rows.values()):
+        lines.append("")
+        lines.append(solver_table(results))
     rec = results.get("reconcile_m1")
     if rec:
         lines.append("")
@@ -606,8 +704,41 @@ def _not_converged(statuses: dict) -> str:
     return ", ".join(f"{v} {k}" for k, v in sorted(bad.items())) or "0"
 
 
+def solver_table(results: dict) -> str:
+    """Markdown table of the ``--solvers`` comparison: per config and further solver, CPU ms
+    per measured point of the config's program (in-process) for the first solver and this
+    one, their ratio, the fixed program's ratio, agreement over the points the first solver
+    certifies, and Yade / this solver (fixed program, first k points)."""
+    lines = ["| config | bodies | solver | in-process CPU ms per point, first / this | "
+             "speed-up | fixed program speed-up | certified points compared | median / max "
+             "relative difference | above the tolerance | not certified by the first: also "
+             "flagged by this | Yade / this, CPU |", "|" + "---|" * 11]  # fmt: skip
+    ratios_all: dict = {}
+    for name, r in results["configs"].items():
+        for sv, o in (r.get("solvers") or {}).items():
+            a, ip = o["agreement"], r["in_process"]
+            ratios_all.setdefault(sv, []).append(o["speedup_in_process_cpu"])
+            yr = o.get("ratios", {}).get("cpu_per_point")
+            lines.append(
+                f"| {name} | {r['n_bodies']} | {sv} | {_ms(ip['ms_per_point_cpu'])} / "
+                f"{_ms(o['in_process']['ms_per_point_cpu'])} | "
+                f"{o['speedup_in_process_cpu']:.2f}× | {o['speedup_fixed_cpu']:.2f}× | "
+                f"{a['certified']} | {_f(a['median_rel'], '{:.1e}')} / "
+                f"{_f(a['max_rel'], '{:.1e}')} | {len(a['above_tolerance'])} | "
+                f"{a['ref_flagged_also_flagged']} of {len(a['ref_flagged'])} | "
+                f"{_f(yr, '{:.0f}×')} |"
+            )  # fmt: skip
+    import statistics
+
+    for sv, xs in ratios_all.items():
+        lines.append(f"\nMedian in-process speed-up of {sv} over the {len(xs)} configs: "
+                     f"{statistics.median(xs):.2f}× (min {min(xs):.2f}×, max {max(xs):.2f}×).")
+    return "\n".join(lines) + "\n"
+
+
 def markdown_table(results: dict) -> str:
-    """The README's "per point, as a user runs it" table (Markdown) of a bench run."""
+    """The README's "per point, as a user runs it" table (Markdown) of a bench run, and the
+    ``--solvers`` table (:func:`solver_table`) when the run compared solvers."""
     head = ("| config | bodies | forces | `catomenv measure`, s wall (CPU) | in-process ms "
             "per point, wall (CPU) | DEM steps per point | points not converged | first k "
             "forces, fixed program: CPU ms per point, ours / Yade | Yade / ours, CPU (without "
@@ -635,4 +766,7 @@ def markdown_table(results: dict) -> str:
             f"{ip['steps_per_point']:.0f} | {_not_converged(ip.get('statuses', {}))} | "
             f"{yk} | {yr} | {ysteps} |"
         )
-    return "\n".join(lines) + "\n"
+    out = "\n".join(lines) + "\n"
+    if any(r.get("solvers") for r in results["configs"].values()):
+        out += "\n" + solver_table(results)
+    return out

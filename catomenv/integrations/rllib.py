@@ -416,8 +416,89 @@ def train(cfg: dict, progress: bool = True) -> tuple[list[dict], str]:
     return rows, path
 
 
+class CheckpointPolicy:
+    """A policy of an RLlib checkpoint (``Algorithm.save_to_path``, e.g. :func:`train`'s
+    ``<out>/rllib_checkpoint``) with Stable-Baselines3's ``predict``, for evaluation
+    loops written for SB3 models (``agents/evaluate.py``: ``rllib:PATH``).
+
+    ``predict(obs, deterministic=True)`` runs the RLModule's ``forward_inference`` on one
+    observation (or a batch, e.g. the rows of a parameter-shared multi-agent policy), takes
+    the deterministic action of its action distribution (a Gaussian's mean) or samples
+    it, and maps it as RLlib's env runner does: with ``normalize_actions`` (RLlib's
+    default, the checkpoint's setting is read) from [-1, 1] onto the action space, else
+    clipped to it where ``clip_actions``. Checkpoints whose env-to-module connector holds a
+    state (an observation filter) are refused: the module alone would see other inputs.
+    """
+
+    def __init__(self, path: str, policy_id: str | None = None):
+        import pickle
+
+        from ray.rllib.core.rl_module.rl_module import RLModule
+
+        root = self.checkpoint_dir(path)
+        mods = os.path.join(root, "learner_group", "learner", "rl_module")
+        ids = sorted(d for d in os.listdir(mods) if os.path.isdir(os.path.join(mods, d)))
+        if policy_id is None:
+            policy_id = next((p for p in ("default_policy", "shared") if p in ids),
+                             ids[0] if len(ids) == 1 else None)  # fmt: skip
+        if policy_id not in ids:
+            raise ConfigError(f"policy_id = {policy_id!r} not in the checkpoint {root}; "
+                              f"allowed: {ids}")  # fmt: skip
+        conn = os.path.join(root, "env_runner", "env_to_module_connector", "state.pkl")
+        if os.path.exists(conn):
+            with open(conn, "rb") as fh:
+                if pickle.load(fh):
+                    raise ConfigError(f"{root}: the env-to-module connector has a state (an "
+                                      "observation filter); not supported by "
+                                      "CheckpointPolicy")  # fmt: skip
+        with open(os.path.join(root, "class_and_ctor_args.pkl"), "rb") as fh:
+            conf = pickle.load(fh)["ctor_args_and_kwargs"][0][0]
+        self.normalize_actions = bool(conf.get("normalize_actions", True))
+        self.clip_actions = bool(conf.get("clip_actions", False))
+        self.policy_id = policy_id
+        self.module = RLModule.from_checkpoint(os.path.join(mods, policy_id))
+        self.module.eval()
+        self.observation_space = self.module.observation_space
+        self.action_space = self.module.action_space
+
+    @staticmethod
+    def checkpoint_dir(path: str) -> str:
+        """``path`` or ``path/rllib_checkpoint``, whichever holds an RLlib checkpoint."""
+        for p in (path, os.path.join(path, "rllib_checkpoint")):
+            if os.path.exists(os.path.join(p, "rllib_checkpoint.json")):
+                return p
+        raise ConfigError(f"--model / rllib:{path}: no RLlib checkpoint there "
+                          "(rllib_checkpoint.json; train one with engine: rllib)")  # fmt: skip
+
+    def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
+        import numpy as np
+        import torch
+        from ray.rllib.core.columns import Columns
+        from ray.rllib.utils.spaces.space_utils import unsquash_action
+
+        x = np.asarray(obs, dtype=np.float32)
+        single = x.ndim == 1
+        shape = self.observation_space.shape
+        if x.shape[-1:] != shape:
+            raise ConfigError(f"observation of shape {x.shape} for a checkpoint policy of "
+                              f"observation shape {shape} (another env or size)")  # fmt: skip
+        with torch.no_grad():
+            out = self.module.forward_inference({Columns.OBS: torch.from_numpy(
+                x[None] if single else x)})  # fmt: skip
+            dist = self.module.get_inference_action_dist_cls().from_logits(
+                out[Columns.ACTION_DIST_INPUTS])
+            a = (dist.to_deterministic() if deterministic else dist).sample().numpy()
+        if self.normalize_actions:
+            a = np.stack([unsquash_action(row, self.action_space) for row in a])
+        elif self.clip_actions:
+            a = np.clip(a, self.action_space.low, self.action_space.high)
+        a = a.astype(self.action_space.dtype)
+        return (a[0] if single else a), None
+
+
 __all__ = [
     "CatomMultiAgentEnv",
+    "CheckpointPolicy",
     "MULTI_AGENT_ENV",
     "RunnerSeeds",
     "SINGLE_AGENT_ENV",

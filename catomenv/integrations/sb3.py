@@ -276,3 +276,69 @@ class NativeMultiAgentVecEnv(_OneVectorEnv, VecEnv):
 
 __all__ = ["NativeVecEnv", "NativeMultiAgentVecEnv", "make_native_vec_env",
            "make_native_multiagent_vec_env", "split_infos"]  # fmt: skip
+
+
+class ConcatRowsVecEnv(VecEnv):
+    """SB3 VecEnv of the rows of several vec envs side by side (e.g. per-catom vec envs of
+    several sizes): every step steps all of them, rows in order. All must have the same
+    observation shape and action space (any per-catom local mode does, whatever the
+    size). ``seed(s)``: sub env ``k`` seeded ``s + 1000 k`` (its copies ``s + 1000 k + c``)."""
+
+    def __init__(self, venvs):
+        from ..errors import ConfigError
+
+        self.venvs = list(venvs)
+        if not self.venvs:
+            raise ConfigError("ConcatRowsVecEnv: venvs must hold at least one vec env")
+        sp = self.venvs[0].observation_space
+        for v in self.venvs[1:]:
+            if v.observation_space.shape != sp.shape:
+                raise ConfigError("ConcatRowsVecEnv: per-agent observation shapes differ "
+                                  f"({sp.shape} vs {v.observation_space.shape})")  # fmt: skip
+        self.counts = [v.num_envs for v in self.venvs]
+        self.cuts = np.cumsum(self.counts)[:-1]
+        super().__init__(sum(self.counts), sp, self.venvs[0].action_space)
+
+    def reset(self):
+        obs = [v.reset() for v in self.venvs]
+        self.reset_infos = [i for v in self.venvs for i in v.reset_infos]
+        return np.concatenate(obs)
+
+    def seed(self, seed=None):
+        return [x for k, v in enumerate(self.venvs)
+                for x in v.seed(None if seed is None else seed + 1000 * k)]  # fmt: skip
+
+    def step_async(self, actions):
+        for v, a in zip(self.venvs, np.split(np.asarray(actions), self.cuts)):
+            v.step_async(a)
+
+    def step_wait(self):
+        out = [v.step_wait() for v in self.venvs]
+        self.reset_infos = [i for v in self.venvs for i in v.reset_infos]
+        return (np.concatenate([o[0] for o in out]), np.concatenate([o[1] for o in out]),
+                np.concatenate([o[2] for o in out]), [i for o in out for i in o[3]])
+
+    def close(self):
+        for v in self.venvs:
+            v.close()
+
+    def _gather(self, vals, indices):
+        return vals if indices is None else [vals[i] for i in self._get_indices(indices)]
+
+    def get_attr(self, name, indices=None):
+        return self._gather([x for v in self.venvs for x in v.get_attr(name)], indices)
+
+    def set_attr(self, name, value, indices=None):
+        for v in self.venvs:
+            v.set_attr(name, value)
+
+    def env_method(self, name, *args, indices=None, **kwargs):
+        return self._gather([x for v in self.venvs for x in v.env_method(name, *args, **kwargs)],
+                            indices)  # fmt: skip
+
+    def env_is_wrapped(self, wrapper_class, indices=None):
+        return self._gather([x for v in self.venvs for x in v.env_is_wrapped(wrapper_class)],
+                            indices)  # fmt: skip
+
+    def get_images(self):
+        return []

@@ -630,10 +630,15 @@ def render_performance(rels: list[str]) -> str:
 
         d = load("bench/configs.json")
         out += ["## Per measured point, as a user runs it", "", provenance(d, "bench/configs.json"),
-                "`catomenv bench configs --reconcile 3`: every scene config of `configs/`; "
-                "Yade 2023.02a runs the same program on the first points "
-                "(`catomenv/bench/yade_scripts/scene_program.py`). The keys are described "
-                "in `catomenv.bench.configs`.", "", configs.markdown_table(d)]  # fmt: skip
+                "`catomenv bench configs --reconcile 3 --solvers relax,implicit`: every "
+                "scene config of `configs/`; Yade 2023.02a runs the same program on the "
+                "first points (`catomenv/bench/yade_scripts/scene_program.py`). The first "
+                "table is the relaxation program (`solver: relax`, every config's default); "
+                "the second runs each config again with `program.solver = implicit` "
+                "(the scenes whose largest connected group of dynamic bodies has more than "
+                "96 DOF, the elastic squares, run the explicit program there too, so their "
+                "ratio is about 1). The keys are described in `catomenv.bench.configs`.", "",
+                configs.markdown_table(d)]  # fmt: skip
     if "bench/env-dem-vector.json" in rels:
         d = load("bench/env-dem-vector.json")
         out += ["## DEM environments: single env and native vector env", "",
@@ -788,11 +793,13 @@ SITE_LINKS = {
     "performance": "results/performance.md",
     "speed": "results/speed-vs-error.md",
     "rl": "results/rl-benchmark.md",
+    "transfer": "transfer.md",
 }
 README_LINKS = {
     "performance": "docs/bench/README.md",
     "speed": "docs/speed-vs-error.md",
     "rl": "docs/rl-benchmark.md",
+    "transfer": "docs/transfer.md",
 }
 
 
@@ -828,8 +835,11 @@ def headlines(links: dict[str, str] = SITE_LINKS) -> list[str]:
             f"**Fidelity ladder:** on Fig. 8's square actuator the rigid-frames level is "
             f"{rf['speedup_vs_elastic_default']:.2f}× faster than the elastic DEM, "
             f"{100 * rf['error_off2r']:.2g} % off the reference away from the lattice "
-            f"positions and {100 * rf['error']:.2g} % over the whole curve "
-            f"([speed vs error]({links['speed']}))."
+            f"positions and {100 * rf['error']:.2g} % over the whole curve"
+            + (f" (where {ref['uncertified']} of the reference's points, at the lattice "
+               f"positions, are not certified)" if (ref := sq.get(("elastic", "ref")))
+               and ref.get("uncertified") else "")
+            + f" ([speed vs error]({links['speed']}))."
         )
     # 4. RL, rigid model with an energy cost (docs/rl-benchmark.json)
     d = load("rl-benchmark.json")
@@ -884,8 +894,71 @@ def ppo_throughput() -> str:
         f"Newton-Raphson on the same contact law (speed and agreement per scene: `catomenv "
         f"bench solver --reference`). Inside SB3 PPO on `{d['task']}` (the RL benchmark's "
         f"training setup) it runs {r['implicit']:.0f} env steps/s against {r['relax']:.0f} "
-        f"with `relax` ({r['implicit'] / r['relax']:.1f}×; `python -m agents.ppo_throughput`).\n"
+        f"with `relax` ({r['implicit'] / r['relax']:.1f}×; `python -m agents.ppo_throughput`)"
+        + rllib_throughput() + ".\n"
     )
+
+
+def rllib_throughput() -> str:
+    """The RLlib clause of the README's solver sentence (docs/bench/ppo-dem-solver-rllib.json,
+    if present)."""
+    if not (DOCS / "bench/ppo-dem-solver-rllib.json").exists():
+        return ""
+    d = load("bench/ppo-dem-solver-rllib.json")
+    parts = []
+    for w in sorted({x["workers"] for x in d["rows"]}):
+        r = {x["solver"]: x["steps_per_s"] for x in d["rows"] if x["workers"] == w}
+        if "relax" in r and "implicit" in r:
+            who = "in the driver" if w == 0 else f"with {w} env runners"
+            parts.append(f"{r['implicit']:.0f} against {r['relax']:.0f} {who}")
+    return ("; inside RLlib PPO " + ", ".join(parts) + " (`--engine rllib`)") if parts else ""
+
+
+def _dem_group(d: dict, task: str, run: str, fidelity: str) -> list:
+    """The DEM check rows of docs/transfer.json of one task, run and fidelity, grouped by
+    size: [(size, rule, policy mean, policy std, seeds above the rule, seeds)]."""
+    groups: dict = {}
+    for r in d.get("dem", []):
+        if (r["task"], r["run"], r["fidelity"]) == (task, run, fidelity):
+            groups.setdefault(r["size"], []).append(r)
+    out = []
+    for size, rs in groups.items():
+        pol = [x["policy"]["return"] for x in rs]
+        rule = rs[0]["rule"]["return"]
+        m = sum(pol) / len(pol)
+        sd = math.sqrt(sum((v - m) ** 2 for v in pol) / len(pol))
+        out.append((size, rule, m, sd, sum(x["policy"]["return"] > x["rule"]["return"]
+                                          for x in rs), len(rs)))  # fmt: skip
+    return out
+
+
+def transfer_summary(links: dict) -> str:
+    """The README's sentence on per-catom transfer (docs/transfer.json)."""
+    d = load("transfer.json")
+    t = next(x for x in d["tasks"] if x["name"] == "pump-energy")
+    sizes = sorted(int(k) for k in t["sizes"])
+    wins = [n for n in sizes if "nb" in t["sizes"][str(n)]["runs"]
+            and t["sizes"][str(n)]["runs"]["nb"]["return"]["mean"] > t["sizes"][str(n)]["rule"]]
+    big = t["sizes"][str(sizes[-1])]
+    out = (f"Per-catom policies trained small, run at any size, with failed modules "
+           f"(`python -m agents.transfer`): the neighbourhood policy trained on the pump at "
+           f"Nz = 6 (energy cost, 5 seeds) beats the fixed rule zero-shot at {len(wins)} of "
+           f"{len(sizes)} sizes up to Nz = {sizes[-1]} ({big['runs']['nb']['return']['mean']:.3g}"
+           f" against {big['rule']:.3g} there)")
+    fail = _dem_group(d, "pump-lift-energy", "nb-fail-random", "elastic converged")
+    sq = [g for g in _dem_group(d, "square-lift-energy", "nb-200k", "elastic")
+          if g[0] == "Nz=8, Nx=2"]
+    if fail:
+        above = sum(g[4] for g in fail)
+        n = sum(g[5] for g in fail)
+        out += (f"; in the DEM (converged re-check) the pump lift policy trained with random "
+                f"sizes and failed fractions beats it in {above} of {n} seed-size runs, "
+                f"failed modules included")
+    if sq:
+        _, rule, m, sd, a, n = sq[0]
+        out += (f", and the square lift policy trained at 4x1 beats it at 8x2 in the elastic "
+                f"DEM ({m:.3g} ± {sd:.2g} against {rule:.3g}, {a} of {n} seeds)")
+    return out + f" ([docs/transfer.md]({links['transfer']})).\n"
 
 
 def readme_blocks() -> dict[str, str]:
@@ -893,6 +966,7 @@ def readme_blocks() -> dict[str, str]:
     return {
         "env-table": env_table(site=False),
         "solver": ppo_throughput(),
+        "transfer": transfer_summary(README_LINKS),
         "headlines": "\n".join(f"{i}. {h}" for i, h in enumerate(headlines(README_LINKS), 1))
         + "\n",
     }

@@ -28,10 +28,12 @@ bench/dem-small-new.json:
   <<: *dem1690new
   command: catomenv bench dem --small --out DIR
 bench/configs.json:
-  command: catomenv bench configs --reconcile 3 --out DIR
-  date: 2026-12-17 04:36-05:03 UTC
-  commit: branch i14-yade
-  machine: shared 2-core machine, load 3.5-5.8 (compare the CPU columns)
+  command: catomenv bench configs --reconcile 3 --solvers relax,implicit --out DIR
+  date: 2026-12-25 13:13-13:33 UTC
+  commit: 8559f1e with the --solvers option (uncommitted; the solvers themselves as 8559f1e)
+  machine: >-
+    shared 2-core machine, load 2-3 (a DEM transfer check and, from 13:24, a PPO training
+    beside it; compare the CPU columns, and the two solvers within one row)
 bench/env-dem-vector.json:
   command: >-
     catomenv bench env --scenes pump-4,square-4x1 --fidelity rigid-frames,elastic --steps 100
@@ -84,3 +86,12 @@ bench/ppo-dem-solver-pump10.json:
   date: 2026-12-25 11:53 UTC
   commit: f004b94 (implicit_max_depth = 8, the env default)
   machine: shared 2-core machine, load about 2 (a helper's training beside it)
+bench/ppo-dem-solver-rllib.json:
+  command: >-
+    python -m agents.ppo_throughput --engine rllib --workers 0,2 --steps 1024
+    --json docs/bench/ppo-dem-solver-rllib.json
+  date: 2026-12-25 13:47-13:51 UTC
+  commit: 8559f1e with --engine rllib (uncommitted)
+  machine: >-
+    shared 2-core machine, load 3.5-3.8 (two PPO trainings beside it: compare the two
+    solvers of one runner count; wall time of algo.train(), sampling and updates)

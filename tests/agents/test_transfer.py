@@ -118,13 +118,13 @@ def test_size_sampling_trains_one_model_on_every_size(sampling, tmp_path):
 
 
 def test_concat_rows_equal_the_separate_vec_envs():
-    from catomenv.integrations.sb3 import make_native_multiagent_vec_env
+    from catomenv.integrations.sb3 import ConcatRowsVecEnv, make_native_multiagent_vec_env
 
     def parts():
         return [make_native_multiagent_vec_env("pump", c, Nz=nz, observation="local")
                 for c, nz in ((2, 4), (1, 6))]  # fmt: skip
 
-    sep, cat = parts(), transfer.ConcatRowsVecEnv(parts())
+    sep, cat = parts(), ConcatRowsVecEnv(parts())
     assert cat.num_envs == 2 * 4 + 6
     for k, v in enumerate(sep):
         v.seed(7 + 1000 * k)
@@ -139,6 +139,8 @@ def test_concat_rows_equal_the_separate_vec_envs():
         assert np.array_equal(o, np.concatenate([x[0] for x in outs]))
         assert np.array_equal(r, np.concatenate([x[1] for x in outs]))
         assert len(infos) == cat.num_envs
+    with pytest.raises(ConfigError, match="at least one"):
+        ConcatRowsVecEnv([])
 
 
 def test_config_refuses_unknown_sampling(tmp_path):
@@ -187,3 +189,49 @@ def test_failed_fraction_drawn_per_rollout(tmp_path):
     with pytest.raises(ConfigError, match="sampling: random"):
         transfer.train_run(TASK, {**run, "sampling": "curriculum"}, 0, TRAIN,
                            str(tmp_path / "g.zip"))  # fmt: skip
+
+
+def test_dem_check_rows_failed_indices_and_reuse(trained, tmp_path):
+    """The DEM check runs a per-catom model at a DEM fidelity with failed modules given as
+    indices, groups seeds, reuses a row only for the same key and solver."""
+    import shutil
+
+    d = tmp_path / "models" / "t"
+    d.mkdir(parents=True)
+    for s in (0, 1):
+        for ext in (".zip", ".json"):
+            shutil.copy(trained["neighbourhood"][:-4] + ext, d / f"nb_s{s}{ext}")
+    task = {**TASK, "runs": [{"name": "nb", "arch": "neighbourhood", "sizes": [4, 6]}]}
+    item = {"task": "t", "run": "nb", "seeds": [0, 1], "fidelities": ["elastic"],
+            "sets": [{"Nz": 4, "failed_modules": [1]}]}  # fmt: skip
+    cfg = {"tasks": [task], "models_dir": str(tmp_path / "models"), "dem": {"rows": [item]}}
+    transfer.check_dem_row("row", item, cfg)
+    rows = transfer.dem_check(cfg, {}, progress=lambda s: None)
+    assert [r["seed"] for r in rows] == [0, 1] and {r["solver"] for r in rows} == {"relax"}
+    for r in rows:
+        assert r["size"] == "Nz=4, failed_modules=[1]"
+        assert r["policy"]["steps"] > 0 and np.isfinite(r["policy"]["return"])
+    # same model, same failed module: the two seeds' episodes are bit-identical
+    assert rows[0]["policy"]["return"] == rows[1]["policy"]["return"]
+    # module 1 failed: its wall force per working module differs from the intact column's
+    intact = transfer.dem_check({**cfg, "dem": {"rows": [{**item, "seeds": [0],
+                                                          "sets": [{"Nz": 4}]}]}},
+                                {}, progress=lambda s: None)  # fmt: skip
+    assert intact[0]["rule"]["return"] != rows[0]["rule"]["return"]
+    g = transfer.dem_summary(rows)
+    assert len(g) == 1 and g[0]["policy"]["n"] == 2 and g[0]["policy"]["std"] == 0.0
+    assert g[0]["above_rule"] == 2 * (rows[0]["policy"]["return"] > rows[0]["rule"]["return"])
+    # reuse: a marked row of the same key and solver comes back as it was
+    marked = [{**r, "wall_s": -1.0} for r in rows]
+    again = transfer.dem_check(cfg, {"dem": marked}, progress=lambda s: None)
+    assert [r["wall_s"] for r in again] == [-1.0, -1.0]
+    # ... not for another solver
+    stale = [{**r, "solver": "implicit"} for r in marked]
+    fresh = transfer.dem_check(cfg, {"dem": stale}, progress=lambda s: None)
+    assert all(r["wall_s"] >= 0 and r["solver"] == "relax" for r in fresh)
+    for bad, match in (({**item, "fidelities": ["fast"]}, "fidelity"),
+                       ({**item, "run": "x"}, "run 'x'"),
+                       ({**item, "seed": 0}, "seed or seeds"),
+                       ({**item, "sets": []}, "at least one")):  # fmt: skip
+        with pytest.raises(ConfigError, match=match):
+            transfer.check_dem_row("row", bad, cfg)

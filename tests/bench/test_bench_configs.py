@@ -216,3 +216,57 @@ def test_cli_run_reports_wall_cpu_and_the_clis_own_count():
         1e3 * r["summary_wall_s"] / r["summary_points"])
     assert r["command"] == "catomenv measure configs/primitive_m5.yaml --out DIR"
     assert np.isfinite(r["cpu_s"])
+
+
+def test_solvers_option_validation():
+    known = bc.scene_configs()
+    assert bc.parse_solvers("relax, implicit") == ["relax", "implicit"]
+    for bad in ("", "relax,relax", "newton", "relax,fast"):
+        with pytest.raises(ConfigError, match="--solvers"):
+            bc.check_args(_args(solvers=bad), known)
+
+
+def _cols(forces, statuses, yforces=None, ystatuses=None):
+    n = len(forces)
+    return {"dH_m": np.arange(n, dtype=float), "lifting_N": np.asarray(forces, float),
+            "lifting_status": np.asarray(statuses, object),
+            "dH_yield_m": np.arange(n, dtype=float),
+            "yield_N": np.asarray(yforces if yforces is not None else [np.nan] * n, float),
+            "yield_status": np.asarray(ystatuses or [""] * n, object)}  # fmt: skip
+
+
+def test_solver_agreement_counts_certified_points_and_flags():
+    ref = _cols([1.0, 2.0, 4.0, 1e-9], ["converged", "refined", "jammed", "converged"],
+                [0.5, np.nan, 1.0, 1.0], ["converged", "", "converged", "wedged"])  # fmt: skip
+    other = _cols([1.0, 2.1, 9.0, 2e-9], ["converged", "converged", "jammed", "converged"],
+                  [0.5, np.nan, 1.0, 1.0], ["converged", "", "converged", "converged"])
+    a = bc.solver_agreement(ref, other, 0.01)
+    # certified: lifting 0, 1, 3 and yield 0, 2 (the yield at 1 was not measured)
+    assert a["certified"] == 5
+    # lifting 1: 5 % off; lifting 3: 1e-9 N against a force scale of 1e-3 * 4 N: no difference
+    assert [(x["kind"], x["dH_m"]) for x in a["above_tolerance"]] == [("lifting", 1.0)]
+    assert a["above_tolerance"][0]["rel"] == pytest.approx(0.05)
+    assert a["max_rel"] == pytest.approx(0.05) and a["median_rel"] == pytest.approx(0.0, abs=1e-9)
+    # not certified by ref: lifting 2 (jammed, also flagged), yield 3 (wedged, not flagged)
+    assert [(x["kind"], x["ref_status"], x["status"]) for x in a["ref_flagged"]] == [
+        ("lifting", "jammed", "jammed"), ("yield", "wedged", "converged")]
+    assert a["ref_flagged_also_flagged"] == 1
+    assert bc.solver_agreement(ref, ref, 0.01)["max_rel"] == 0.0
+
+
+def test_bench_row_with_two_solvers(monkeypatch):
+    """primitive_m5 run with both solvers: the implicit block, its agreement over every
+    certified point and the solver table."""
+    monkeypatch.setattr(bc, "run_yade_on", _fake_yade)
+    row = bc.bench_config("primitive_m5", _args(no_cli=True, yade_points=2, repeat=1,
+                                                solvers="relax,implicit"), False, True)
+    assert row["program"]["solver"] == "relax"
+    o = row["solvers"]["implicit"]
+    a = o["agreement"]
+    assert a["certified"] == row["in_process"]["forces"]  # every M-V point certified
+    assert a["max_rel"] < 0.01 and not a["above_tolerance"]
+    assert o["speedup_in_process_cpu"] == pytest.approx(
+        row["in_process"]["ms_per_point_cpu"] / o["in_process"]["ms_per_point_cpu"])
+    assert o["ours_fixed"]["first_n"]["forces"] == 2 and o["ratios"]["cpu_per_point"] > 0
+    md = bc.markdown_table({"configs": {"primitive_m5": row}})
+    assert "| primitive_m5 | 11 | implicit |" in md and "Median in-process speed-up" in md

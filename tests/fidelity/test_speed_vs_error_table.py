@@ -70,3 +70,18 @@ def test_cheap_rows_remeasure_within_their_recorded_error(scene, level, setting)
     # allowed: rounding-level changes of the kernels)
     assert acc.rel_l2(f, recorded) <= max(row["error"], 1e-9)
     assert acc.rel_l2(f, ref) == pytest.approx(row["error"], rel=0.1, abs=1e-9)
+
+
+def test_uncertified_points_are_counted_and_measured_forces_kept():
+    cols = {"lifting_status": np.array(["converged", "indeterminate", "refined", "budget"],
+                                       dtype=object),
+            "yield_status": np.array(["", "wedged", "converged", "converged"], dtype=object)}
+    assert acc.uncertified(cols) == 3
+    assert acc.uncertified({}) == 0
+    for r in ROWS:  # the shipped table compares numbers wherever the reference has one
+        assert r.get("uncertified", 0) >= 0
+        if r["level"] in ("elastic", "rigid-frames"):
+            ref = _row(r["scene"], "elastic", "ref")
+            have = np.isfinite(np.asarray(ref["lifting_N"], float))
+            assert np.isfinite(np.asarray(r["lifting_N"], float)[have]).all(), (
+                r["scene"], r["level"], r["setting"])

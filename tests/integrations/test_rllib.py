@@ -152,6 +152,46 @@ def test_train_py_trains_single_agent_ppo_on_rllib(ray_local, tmp_path):
     assert os.path.isdir(path) and os.listdir(path)
     assert (tmp_path / "progress.csv").read_text().startswith("iteration,env_steps")
     assert (tmp_path / "config.yaml").exists()
+    _check_checkpoint_policy(path, str(tmp_path))
+
+
+def _check_checkpoint_policy(path, parent):
+    """The checkpoint as an SB3-style policy: RLlib's deterministic action (the Gaussian's
+    mean, the first half of the module's distribution inputs, mapped onto [-1, 1]), the
+    same from the parent directory, batched rows, agents.evaluate's loops, bad input."""
+    import torch
+    from ray.rllib.core.columns import Columns
+
+    from agents import evaluate as E
+
+    pol = cr.CheckpointPolicy(path)
+    assert pol.policy_id == "default_policy" and pol.normalize_actions
+    env = gym.make(PUMP, **{**KW, "n_cycles": 1})
+    obs, _ = env.reset(seed=3)
+    a, _ = pol.predict(obs)
+    assert a.shape == env.action_space.shape and a.dtype == env.action_space.dtype
+    with torch.no_grad():
+        logits = pol.module.forward_inference(
+            {Columns.OBS: torch.from_numpy(obs[None].astype(np.float32))}
+        )[Columns.ACTION_DIST_INPUTS][0].numpy()
+    mean = logits[: env.action_space.shape[0]]
+    assert np.allclose(a, np.clip(mean, -1.0, 1.0), rtol=0, atol=1e-6)
+    assert np.array_equal(cr.CheckpointPolicy(parent).predict(obs)[0], a)
+    rows = np.stack([obs, obs * 0.5])
+    ab, _ = pol.predict(rows)
+    assert ab.shape == (2,) + a.shape  # batched rows: the same up to BLAS rounding
+    assert np.allclose(ab[0], a, rtol=0, atol=1e-6)
+    res = E.evaluate(PUMP, {**KW, "n_cycles": 1}, {"rllib": f"rllib:{path}"}, [0, 1])
+    assert np.isfinite(res["rllib"]["return"][0]) and res["rllib"]["steps"][0] > 0
+    with pytest.raises(ConfigError, match="observation of shape"):
+        pol.predict(np.zeros(7, np.float32))
+    with pytest.raises(ConfigError, match="policy_id"):
+        cr.CheckpointPolicy(path, policy_id="shared")
+    with pytest.raises(ConfigError, match="no RLlib checkpoint"):
+        cr.CheckpointPolicy(os.path.join(parent, "nowhere"))
+    with pytest.raises(ConfigError, match="--task"):
+        E.evaluate_model(path)
+    env.close()
 
 
 def test_multi_agent_ppo_with_one_shared_policy_trains_two_iterations(ray_local):
