@@ -131,13 +131,13 @@ tasks:
     room: "yes: the rule ignores the energy cost"
     policies: [fixed, ppo]
     train:
-      ppo: {total_timesteps: 20000, n_envs: 2, eval_every: 2500, checkpoint_every: 5000,
-            seeds: 2}
+      ppo: {total_timesteps: 40000, n_envs: 2, eval_every: 2500, checkpoint_every: 5000,
+            seeds: 5}
     recheck: true
     recheck_substeps: [32, 128]
     note: >
-      PPO from scratch in the DEM env (implicit solver, two env copies), 2 seeds x 20k env
-      steps: half the analytic pump10-energy run's 40k, about 6 min per seed here.
+      PPO from scratch in the DEM env (implicit solver, two env copies), 5 seeds x 40k env
+      steps: the analytic pump10-energy run's budget, about 12 min per seed here.
       Re-checks as pump10-energy-dem.
   - name: square8x2-lift-energy
     env_id: catomenv/SquareActuator
@@ -234,7 +234,7 @@ tasks:
       mu = 0.1 (<= 0.3, no wedging). Every module's force is non-negative at +tau and the
       highest-index reconnection keeps the most modules engaged, so the paper's rule
       maximises the force at every increment; nothing should beat it.
-    room: "no: the rigid model's optimum (the issue: nothing beats fixed at mu <= 0.3)"
+    room: "no: the rigid model's optimum (nothing should beat fixed at mu <= 0.3)"
     policies: [fixed, random, paper_positive_work, greedy, ppo]
     train:
       ppo: {total_timesteps: 20000}
@@ -245,8 +245,7 @@ tasks:
       The square 4x1 at elastic DEM fidelity with an energy cost of 0.8 per unit of input
       work: the paper's rule spends +tau on every module at every step, also where the
       module's local efficiency (force work / torque work) is below w_energy, so switching
-      its torque off there raises the return (issue: fixed 7.30, 8.59 by torque only where
-      the local efficiency exceeds w_energy).
+      its torque off there raises the return.
     room: "yes: the rule ignores the energy cost, if the gain survives the re-check"
     policies: [fixed, random, paper_positive_work, elastic_positive_work, greedy, ppo]
     seeds: 1
@@ -260,7 +259,7 @@ tasks:
       modules' phase peaks at 0.74 under load; elastic_positive_work switches at 0.6. The
       one-step greedy look-ahead loses to the fixed rule (it collapses at half stroke): the
       energy saved by a torque switched off shows in one step, the force lost only later.
-      PPO: two seeds, a short run each (what fitted in this round's time box). The
+      PPO: two seeds, a short run each (6k env steps). The
       re-check re-runs the trajectories with the converged program and at rigid-frames /
       analytic fidelity.
   - name: pump4-rigid-frames-mu0.3-lift

@@ -29,14 +29,14 @@ findings: >
   steps) the small-trained neighbourhood policy retains 0.85 at 2x, 2.88 at 4x and 5.40 at
   10x with 100k agent steps, 0.70 at 2x with 200k (sizes drawn at random), 0.75 at 4x
   with 400k (0.71 with random sizes, 0.90 with random sizes and the progress entry), and
-  2.96 at 10x with 1M (nb-1m, 2 seeds): training at Nz = 60 is the hard part (at60-env,
+  3.09 at 10x with 1M (nb-1m, 5 seeds): training at Nz = 60 is the hard part (at60-env,
   1M agent steps, 5 seeds: -18.63 ± 3.11 against the rule's -21.28, one seed of five
   clearly above the rule). So the >= 0.7 target at 10x holds at every budget tried, and
   >= 0.9 up to 4x holds at 100k and, at 400k, only for random sizes with the progress
   entry (at 2x with 200k: 0.70 with random sizes, 0.60 with random sizes and the
   progress entry; none of the 200k and 400k runs reaches 0.9 at both 2x and 4x).
   With 1M agent steps at Nz = 6 (more than the at12-env and at24-env runs' 200k and
-  400k) it retains 1.16 at 2x and 0.85 at 4x against them. Size randomisation per PPO rollout helps at 100k
+  400k) it retains 1.04 at 2x and 0.86 at 4x against them. Size randomisation per PPO rollout helps at 100k
   agent steps (Nz = 24: -2.68 against -4.97 trained at Nz = 6 alone; Nz = 60: -15.74
   against -19.27) and is within seed noise of training at Nz = 6 alone at 400k. The
   progress entry (observation local_progress, Delta H / stroke): the local layout already
@@ -48,7 +48,12 @@ findings: >
   seed luck. All sizes side by
   side in every rollout (`mixed`) did not learn (it stays at the rule), with 128- or
   32-step rollouts (the latter about nb's samples per PPO update), so the number of
-  updates is not the cause; not diagnosed further. Curriculum training with the budget
+  updates is not the cause. Nor is the side-by-side vec env: `mixed` over one size trains
+  the plain run's model bit for bit (a test), and over two copies of Nz = 6 it learns
+  (one seed, 100k agent steps: 6.20 at Nz = 6 against the rule's 5.63). Which sizes share
+  the training matters: mixed [4, 6] and [6, 12] stay at the rule (5.77, 5.67), and so
+  does random [4, 6] (5.63), while random [6, 12] learns (7.92); single seeds, so not
+  conclusive (scratch runs, not shipped). Curriculum training with the budget
   split equally over 4 sizes stays the weakest of the rest. Square lift: trained at 4x1
   with 200k agent steps the policy retains 0.82 at 8x1 against at8-env (200k); drawing
   the size from Nz = 3-6 made it worse (0.44). Pump lift: the neighbourhood policy
@@ -125,7 +130,7 @@ tasks:
          sizes: [4, 6, 8, 12], sampling: random, agent_steps: 200000}
       - {name: nb-random-progress-400k, arch: neighbourhood, observation: local_progress,
          sizes: [4, 6, 8, 12], sampling: random, agent_steps: 400000}
-      - {name: nb-1m, arch: neighbourhood, sizes: [6], agent_steps: 1000000, seeds: 2}
+      - {name: nb-1m, arch: neighbourhood, sizes: [6], agent_steps: 1000000}
       # 10x the training size: same agent steps, same env steps (episodes) as nb
       - {name: at60, arch: neighbourhood, sizes: [60]}
       - {name: at60-env, arch: neighbourhood, sizes: [60], agent_steps: 1000000}

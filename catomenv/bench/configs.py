@@ -263,10 +263,11 @@ def solver_agreement(ref: dict, other: dict, tol: float) -> dict:
     columns): over the points ``ref`` certifies (status in :data:`CERTIFIED`, both forces
     finite) the relative difference |F - F_ref| / max(|F_ref|, 1e-3 max |F_ref|) (N / N),
     its median and maximum, the points above ``tol`` (the config's tolerance) with their
-    statuses; and for every point ``ref`` does not certify, the other run's status."""
+    statuses; the points ``ref`` certifies and the other does not (``other_flagged``); and
+    for every point ``ref`` does not certify, the other run's status."""
     import numpy as np
 
-    diffs, above, flagged = [], [], []
+    diffs, above, flagged, other_flagged = [], [], [], []
     for kind, fcol in (("lifting", "lifting_N"), ("yield", "yield_N")):
         fr, fo = np.asarray(ref.get(fcol, [])), np.asarray(other.get(fcol, []))
         sr, so = ref.get(f"{kind}_status"), other.get(f"{kind}_status")
@@ -282,7 +283,8 @@ def solver_agreement(ref: dict, other: dict, tol: float) -> dict:
             if str(sr[k]) not in CERTIFIED:
                 flagged.append(at)
                 continue
-            if not (np.isfinite(fr[k]) and np.isfinite(fo[k])):
+            if str(so[k]) not in CERTIFIED or not np.isfinite(fo[k]):
+                other_flagged.append(at)  # certified by ref, not by the other
                 continue
             d = abs(fo[k] - fr[k]) / max(abs(fr[k]), scale, 1e-300)
             diffs.append(d)
@@ -296,6 +298,7 @@ def solver_agreement(ref: dict, other: dict, tol: float) -> dict:
         "above_tolerance": above,
         "ref_flagged": flagged,
         "ref_flagged_also_flagged": sum(1 for f in flagged if f["status"] not in CERTIFIED),
+        "other_flagged": other_flagged,
     }
 
 
@@ -711,20 +714,24 @@ def solver_table(results: dict) -> str:
     certifies, and Yade / this solver (fixed program, first k points)."""
     lines = ["| config | bodies | solver | in-process CPU ms per point, first / this | "
              "speed-up | fixed program speed-up | certified points compared | median / max "
-             "relative difference | above the tolerance | not certified by the first: also "
-             "flagged by this | Yade / this, CPU |", "|" + "---|" * 11]  # fmt: skip
+             "relative difference | above the tolerance | certified by the first, not by "
+             "this | not certified by the first: also flagged by this | Yade / this, CPU |",
+             "|" + "---|" * 12]  # fmt: skip
     ratios_all: dict = {}
     for name, r in results["configs"].items():
         for sv, o in (r.get("solvers") or {}).items():
             a, ip = o["agreement"], r["in_process"]
             ratios_all.setdefault(sv, []).append(o["speedup_in_process_cpu"])
             yr = o.get("ratios", {}).get("cpu_per_point")
+            # every measured point is compared, flagged by the first, or flagged by this
+            lost = (len(a["other_flagged"]) if "other_flagged" in a
+                    else ip["forces"] - a["certified"] - len(a["ref_flagged"]))  # fmt: skip
             lines.append(
                 f"| {name} | {r['n_bodies']} | {sv} | {_ms(ip['ms_per_point_cpu'])} / "
                 f"{_ms(o['in_process']['ms_per_point_cpu'])} | "
                 f"{o['speedup_in_process_cpu']:.2f}× | {o['speedup_fixed_cpu']:.2f}× | "
                 f"{a['certified']} | {_f(a['median_rel'], '{:.1e}')} / "
-                f"{_f(a['max_rel'], '{:.1e}')} | {len(a['above_tolerance'])} | "
+                f"{_f(a['max_rel'], '{:.1e}')} | {len(a['above_tolerance'])} | {lost} | "
                 f"{a['ref_flagged_also_flagged']} of {len(a['ref_flagged'])} | "
                 f"{_f(yr, '{:.0f}×')} |"
             )  # fmt: skip

@@ -865,6 +865,14 @@ def headlines(links: dict[str, str] = SITE_LINKS) -> list[str]:
     ft_txt = (f"; trained {q['train_env_steps'][0] // 1000}k steps more in the DEM, "
               f"{q['mean']:.3g} ± {q['std']:.2g} (converged {qc['return']:.3g} ± "
               f"{qc['std']:.2g}, 128 sub-increments {qf['return']:.3g} ± {qf['std']:.2g})")
+    sc = _task(d, "pump10-energy-dem-scratch")
+    sp, sr = sc["policies"]["ppo"], sc["recheck"]
+    sc_c, sc_f = sr["rigid-frames converged"], sr["rigid-frames implicit n=128"]
+    ft_txt += (f"; trained from scratch in the DEM ({sp['n']} seeds × "
+               f"{sp['train_env_steps'][0] // 1000}k env steps), {sp['mean']:.3g} ± "
+               f"{sp['std']:.2g} (converged {sc_c['ppo']['return']:.3g} ± "
+               f"{sc_c['ppo']['std']:.2g} against {sc_c['fixed']['return']:.3g}, 128 "
+               f"sub-increments {sc_f['ppo']['return']:.3g} ± {sc_f['ppo']['std']:.2g})")
     u = _task(d, "pump4-rigid-frames-mu0.3")
     uf = u["recheck"]["rigid-frames implicit n=512"]
     out.append(

@@ -235,3 +235,21 @@ def test_dem_check_rows_failed_indices_and_reuse(trained, tmp_path):
                        ({**item, "sets": []}, "at least one")):  # fmt: skip
         with pytest.raises(ConfigError, match=match):
             transfer.check_dem_row("row", bad, cfg)
+
+
+def test_mixed_sampling_of_one_size_is_the_plain_run(tmp_path):
+    """ConcatRowsVecEnv in training: ``mixed`` over a single size trains the same model as
+    the plain run of that size (same rows, seeds and PPO updates), bit for bit."""
+    run = {"name": "m", "arch": "neighbourhood", "sizes": [4], "observation": "local"}
+    paths = {}
+    for samp in ("mixed", None):
+        p = str(tmp_path / f"{samp}.zip")
+        transfer.train_run(TASK, {**run, "sampling": samp}, 0, TRAIN, p,
+                           progress=lambda s: None)  # fmt: skip
+        paths[samp] = p
+    a = transfer.evaluate_model(paths["mixed"], {"Nz": 4}, 1)
+    b = transfer.evaluate_model(paths[None], {"Nz": 4}, 1)
+    assert a["policy"]["return"]["mean"] == b["policy"]["return"]["mean"]
+    ma, mb = transfer.load_model(paths["mixed"]), transfer.load_model(paths[None])
+    for (ka, va), (kb, vb) in zip(ma.policy.state_dict().items(), mb.policy.state_dict().items()):
+        assert ka == kb and torch.equal(va, vb), ka

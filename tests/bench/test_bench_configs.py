@@ -236,13 +236,20 @@ def _cols(forces, statuses, yforces=None, ystatuses=None):
 
 
 def test_solver_agreement_counts_certified_points_and_flags():
-    ref = _cols([1.0, 2.0, 4.0, 1e-9], ["converged", "refined", "jammed", "converged"],
-                [0.5, np.nan, 1.0, 1.0], ["converged", "", "converged", "wedged"])  # fmt: skip
-    other = _cols([1.0, 2.1, 9.0, 2e-9], ["converged", "converged", "jammed", "converged"],
-                  [0.5, np.nan, 1.0, 1.0], ["converged", "", "converged", "converged"])
+    ref = _cols([1.0, 2.0, 4.0, 1e-9, 3.0], ["converged", "refined", "jammed", "converged",
+                                              "converged"],
+                [0.5, np.nan, 1.0, 1.0, 1.0], ["converged", "", "converged", "wedged",
+                                               "converged"])  # fmt: skip
+    other = _cols([1.0, 2.1, 9.0, 2e-9, np.nan], ["converged", "converged", "jammed",
+                                                  "converged", "indeterminate"],
+                  [0.5, np.nan, 1.0, 1.0, 1.0], ["converged", "", "converged", "converged",
+                                                 "converged"])  # fmt: skip
     a = bc.solver_agreement(ref, other, 0.01)
-    # certified: lifting 0, 1, 3 and yield 0, 2 (the yield at 1 was not measured)
-    assert a["certified"] == 5
+    # certified: lifting 0, 1, 3 and yield 0, 2, 4 (the yield at 1 was not measured);
+    # lifting 4: certified by ref only
+    assert a["certified"] == 6
+    assert [(x["kind"], x["dH_m"], x["status"]) for x in a["other_flagged"]] == [
+        ("lifting", 4.0, "indeterminate")]
     # lifting 1: 5 % off; lifting 3: 1e-9 N against a force scale of 1e-3 * 4 N: no difference
     assert [(x["kind"], x["dH_m"]) for x in a["above_tolerance"]] == [("lifting", 1.0)]
     assert a["above_tolerance"][0]["rel"] == pytest.approx(0.05)
@@ -251,7 +258,8 @@ def test_solver_agreement_counts_certified_points_and_flags():
     assert [(x["kind"], x["ref_status"], x["status"]) for x in a["ref_flagged"]] == [
         ("lifting", "jammed", "jammed"), ("yield", "wedged", "converged")]
     assert a["ref_flagged_also_flagged"] == 1
-    assert bc.solver_agreement(ref, ref, 0.01)["max_rel"] == 0.0
+    same = bc.solver_agreement(ref, ref, 0.01)
+    assert same["max_rel"] == 0.0 and same["other_flagged"] == []
 
 
 def test_bench_row_with_two_solvers(monkeypatch):
