@@ -909,12 +909,14 @@ def report_markdown(cfg: dict, results: list[dict], meta: dict) -> str:
                 f"{v.get('eval_wall_s', 0):.1f} |"
             )
         if r.get("recheck"):
+            # one column per policy in any row (a row may lack one: "—" there)
+            cols = list(dict.fromkeys(k for row in r["recheck"].values() for k in row))
             lines += ["", "Re-check (the same action trajectories, open loop):", "",
-                      "| setting | " + " | ".join(next(iter(r["recheck"].values()))) + " |",
-                      "|---|" + "---|" * len(next(iter(r["recheck"].values())))]  # fmt: skip
+                      "| setting | " + " | ".join(cols) + " |",
+                      "|---|" + "---|" * len(cols)]  # fmt: skip
             for label, row in r["recheck"].items():
                 cells = []
-                for v in row.values():
+                for v in (row.get(k, {}) for k in cols):
                     if v.get("return") is None:
                         cells.append(v.get("note", "—"))
                         continue

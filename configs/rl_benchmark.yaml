@@ -250,8 +250,8 @@ tasks:
     policies: [fixed, random, paper_positive_work, elastic_positive_work, greedy, ppo]
     seeds: 1
     train:
-      ppo: {total_timesteps: 6000, n_envs: 2, eval_every: 0, checkpoint_every: 2000,
-            seeds: 2, algo_kwargs: {n_steps: 128, batch_size: 128}}
+      ppo: {total_timesteps: 20000, n_envs: 2, eval_every: 2500, checkpoint_every: 5000,
+            seeds: 5, algo_kwargs: {n_steps: 128, batch_size: 128}}
     recheck: true
     note: >
       DEM: one deterministic episode per scripted policy (random: one seed). The shipped
@@ -259,7 +259,8 @@ tasks:
       modules' phase peaks at 0.74 under load; elastic_positive_work switches at 0.6. The
       one-step greedy look-ahead loses to the fixed rule (it collapses at half stroke): the
       energy saved by a torque switched off shows in one step, the force lost only later.
-      PPO: two seeds, a short run each (6k env steps). The
+      PPO: 5 seeds x 20k env steps, what a session affords here (the elastic square runs
+      the relaxation program: it is above the implicit solver's 96-DOF cap). The
       re-check re-runs the trajectories with the converged program and at rigid-frames /
       analytic fidelity.
   - name: pump4-rigid-frames-mu0.3-lift

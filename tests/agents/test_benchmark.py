@@ -349,3 +349,34 @@ def test_finer_path_rows_models_from_and_init_from(tmp_path):
         p2.write_text(yaml.safe_dump(bad_cfg))
         with pytest.raises(ConfigError, match=key):
             B.load_config(str(p2))
+
+
+def test_recheck_tables_keep_every_cell_under_its_policy():
+    """The report's re-check tables (shipped results): one cell per header column in every
+    row, "—" where a row lacks a policy (e.g. a fine-path re-check of the trained models
+    only), so no value sits under another policy's name."""
+    cfg = B.load_config(os.path.join(os.path.dirname(__file__), "..", "..", "configs",
+                                     "rl_benchmark.yaml"))  # fmt: skip
+    results = [x for t in cfg["tasks"] if (x := B._load_task_result(cfg, t["name"]))]
+    assert results
+    md = B.report_markdown(cfg, results, {"commit": "x", "created": "y", "command": "z"})
+    blocks = md.split("Re-check (the same action trajectories, open loop):")[1:]
+    assert blocks
+    ragged = 0
+    for r, block in zip([r for r in results if r.get("recheck")], blocks):
+        rows = []
+        for ln in block.strip().splitlines():  # the table: the first run of "|" lines
+            if not ln.startswith("|"):
+                break
+            rows.append(ln)
+        head = rows[0].strip("|").split("|")
+        for ln in rows[2:]:
+            assert len(ln.strip("|").split("|")) == len(head), (r["name"], ln)
+        cols = [c.strip() for c in head[1:]]
+        for label, row in r["recheck"].items():
+            if set(row) != set(cols):
+                ragged += 1
+                line = next(ln for ln in rows[2:] if ln.startswith(f"| {label} |"))
+                cells = [c.strip() for c in line.strip("|").split("|")[1:]]
+                assert all(cells[i] == "—" for i, c in enumerate(cols) if c not in row)
+    assert ragged > 0  # the shipped results have rows without some policy
