@@ -58,7 +58,7 @@ def measure(task_name: str, steps: int, workers_list, config: str) -> list[dict]
 
     torch.set_num_threads(1)
     cfg = Bm.load_config(config)
-    task = next(t for t in cfg["tasks"] if t["name"] == task_name)
+    task = Bm._task_named(cfg, task_name)
     spec = Bm.train_spec(cfg, task, "ppo")
     rows = []
 
@@ -101,7 +101,7 @@ def measure_rllib(task_name: str, steps: int, runners_list, config: str) -> list
     from catomenv.integrations import rllib as cr
 
     cfg = Bm.load_config(config)
-    task = next(t for t in cfg["tasks"] if t["name"] == task_name)
+    task = Bm._task_named(cfg, task_name)
     spec = Bm.train_spec(cfg, task, "ppo")
     pk = {"net_arch": (spec["policy_kwargs"] or {}).get("net_arch", [64, 64])}
     started = not ray.is_initialized()
@@ -117,16 +117,10 @@ def measure_rllib(task_name: str, steps: int, runners_list, config: str) -> list
                                     algo_kwargs=spec["algo_kwargs"], policy_kwargs=pk,
                                     rllib={"num_env_runners": runners})  # fmt: skip
                 algo = ac.build_algo()
-
-                def sampled(res):
-                    er = res.get("env_runners", {})
-                    return int(res.get("num_env_steps_sampled_lifetime",
-                                       er.get("num_env_steps_sampled_lifetime", 0)))
-
-                s0 = sampled(algo.train())  # warm-up: compiles, starts the runners
+                s0 = cr.sampled_steps(algo.train())  # warm-up: compiles, starts the runners
                 t0, c0, s1, iters = time.perf_counter(), time.process_time(), s0, 0
                 while s1 - s0 < steps:
-                    s1 = sampled(algo.train())
+                    s1 = cr.sampled_steps(algo.train())
                     iters += 1
                 wall, cpu = time.perf_counter() - t0, time.process_time() - c0
                 algo.stop()

@@ -550,8 +550,24 @@ def dem_check(cfg: dict, results: dict, progress=print) -> list:  # noqa: C901
     `` converged`` runs the converged program of the RL benchmark
     (:func:`agents.benchmark.use_converged_program`). Each row records the env's ``solver``;
     rows of ``results["dem"]`` measured with the same key and solver are reused (the DEM env
-    is deterministic)."""
+    is deterministic). The rule's episode does not depend on the model: it runs once per
+    scene, env setting and fidelity (the env kwargs without the observation mode); a row's
+    ``wall_s`` counts the rule's episode only where it ran."""
     from catomenv.defaults import env_dem_defaults
+
+    from .benchmark import use_converged_program
+
+    rule_eps: dict = {}
+
+    def episode(scene, kw, conv, model):
+        """One deterministic episode of ``model`` (None: the rule)."""
+        env = make_env(scene, kw)
+        if conv:
+            use_converged_program(env)
+        ep = run_episode(env, None if model is None else PerCatomPolicy(model, env), 0)
+        env.close()
+        return {"return": ep["return"], "steps": ep["steps"],
+                "force_per_working": ep["force_per_working"], "end": ep["end"]}  # fmt: skip
 
     rows = []
     spec = cfg.get("dem") or {}
@@ -581,18 +597,13 @@ def dem_check(cfg: dict, results: dict, progress=print) -> list:  # noqa: C901
                     t0 = time.perf_counter()
                     rec = {"task": task["name"], "run": run["name"], "seed": seed,
                            "size": size, "fidelity": fid, "solver": solver}  # fmt: skip
-                    for who in ("policy", "rule"):
-                        env = make_env(task["scene"], kw)
-                        if conv:
-                            from .benchmark import use_converged_program
-
-                            use_converged_program(env)
-                        act = PerCatomPolicy(model, env) if who == "policy" else None
-                        ep = run_episode(env, act, 0)
-                        rec[who] = {"return": ep["return"], "steps": ep["steps"],
-                                    "force_per_working": ep["force_per_working"],
-                                    "end": ep["end"]}  # fmt: skip
-                        env.close()
+                    rec["policy"] = episode(task["scene"], kw, conv, model)
+                    key = json.dumps([task["scene"], conv, {k: v for k, v in kw.items()
+                                                            if k != "observation"}],
+                                     sort_keys=True, default=str)  # fmt: skip
+                    if key not in rule_eps:
+                        rule_eps[key] = episode(task["scene"], kw, conv, None)
+                    rec["rule"] = dict(rule_eps[key])
                     rec["wall_s"] = time.perf_counter() - t0
                     rows.append(rec)
                     progress(f"  dem {task['name']} {run['name']} s{seed} {fid} {size}: "
@@ -613,8 +624,7 @@ def dem_summary(rows: list) -> list:
         pol = [r["policy"]["return"] for r in rs]
         rule = [r["rule"]["return"] for r in rs]
         out.append({"task": task, "run": run, "fidelity": fid, "size": size,
-                    "rule": float(np.mean(rule)), "rule_spread": float(np.ptp(rule)),
-                    "policy": _stats(pol),
+                    "rule": float(np.mean(rule)), "policy": _stats(pol),
                     "above_rule": int(sum(p > q for p, q in zip(pol, rule)))})  # fmt: skip
     return out
 

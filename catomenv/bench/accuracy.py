@@ -207,9 +207,9 @@ def measure_forces(cfg, fidelity: str) -> dict:
     n = a["dH_m"].size
     return {
         "dH": a["dH_m"],
-        # the forces as measured: the self-checking program reports no force (NaN) at a
-        # point it does not certify; the error is that of the measured number, and the
-        # uncertified points are counted apart
+        # the forces as measured: the self-checking program reports no force (NaN) at an
+        # indeterminate point; the error is that of the measured number, and the points it
+        # does not certify are counted apart
         "lifting": a.get("lifting_measured_N", a["lifting_N"]),
         "dH_yield": a.get("dH_yield_m", np.full(n, np.nan)),
         "yield": a.get("yield_measured_N", a.get("yield_N", np.full(n, np.nan))),
@@ -221,13 +221,15 @@ def measure_forces(cfg, fidelity: str) -> dict:
 
 
 def uncertified(columns: dict) -> int:
-    """Measured points whose status is neither converged nor refined (lifting and yield;
-    a point not measured has an empty status)."""
+    """Measured points whose status is not certified (:data:`catomenv.measure.adaptive.
+    CERTIFIED`; lifting and yield; a point not measured has an empty status)."""
+    from ..measure.adaptive import CERTIFIED
+
     n = 0
     for kind in ("lifting", "yield"):
         st = columns.get(f"{kind}_status")
         if st is not None:
-            n += sum(1 for x in st if str(x) not in ("", "converged", "refined"))
+            n += sum(1 for x in st if str(x) not in ("", *CERTIFIED))
     return n
 
 
@@ -372,8 +374,8 @@ def _markdown(rows: list[dict], meta: dict) -> str:
         "'error off 2r': the same norm over the points farther than 0.3 r from a multiple of",
         "2r, where the paper (Sec. 4.2) places the frame-elasticity discrepancy.",
         "Forces: the measured ones (`*_measured_N`), also where the configs' self-checking",
-        "program certifies no force (it then reports NaN); 'points not certified' counts",
-        "them (status indeterminate, jammed, wedged, locked or budget).",
+        "program reports none (NaN: an indeterminate point); 'points not certified' counts",
+        "the points of any status but converged and refined.",
         "Pareto front (no setting both faster and more accurate): marked **yes**.",
         "",
         f"Run: {meta['date']}, quick = {meta['quick']}, total {meta['total_s']:.0f} s.",

@@ -254,18 +254,17 @@ def parse_solvers(text: str) -> list[str]:
     return names
 
 
-#: statuses of a point that the self-checking program certifies
-CERTIFIED = ("converged", "refined")
-
-
 def solver_agreement(ref: dict, other: dict, tol: float) -> dict:
     """Point by point, the forces of two solvers' runs of one config (``measure_curve``
-    columns): over the points ``ref`` certifies (status in :data:`CERTIFIED`, both forces
+    columns): over the points ``ref`` certifies (status in
+    :data:`catomenv.measure.adaptive.CERTIFIED`, both forces
     finite) the relative difference |F - F_ref| / max(|F_ref|, 1e-3 max |F_ref|) (N / N),
     its median and maximum, the points above ``tol`` (the config's tolerance) with their
     statuses; the points ``ref`` certifies and the other does not (``other_flagged``); and
     for every point ``ref`` does not certify, the other run's status."""
     import numpy as np
+
+    from ..measure.adaptive import CERTIFIED
 
     diffs, above, flagged, other_flagged = [], [], [], []
     for kind, fcol in (("lifting", "lifting_N"), ("yield", "yield_N")):
@@ -699,10 +698,12 @@ def _ms(x: float) -> str:
 
 
 def _not_converged(statuses: dict) -> str:
+    from ..measure.adaptive import CERTIFIED
+
     bad = {}
     for k, v in statuses.items():
         st = k.split("_", 1)[1]
-        if st not in ("converged", "refined"):
+        if st not in CERTIFIED:
             bad[st] = bad.get(st, 0) + v
     return ", ".join(f"{v} {k}" for k, v in sorted(bad.items())) or "0"
 

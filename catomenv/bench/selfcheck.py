@@ -108,6 +108,7 @@ def _accuracy(dev: list, sel: np.ndarray) -> tuple[float, float]:
 
 def run(args) -> dict:
     from ..errors import ConfigError
+    from ..measure.adaptive import CERTIFIED
 
     names = [s.strip() for s in args.scenes.split(",") if s.strip()]
     for n in names:
@@ -120,7 +121,7 @@ def run(args) -> dict:
         fixed = run_one(cfg.with_overrides({"program.tolerance": 0.0}))
         checked = run_one(cfg.with_overrides({"program.tolerance": 0.01}))
         # regular points: converged or refined by the self-checking program
-        sel = np.isin(checked["lifting_status"], ["converged", "refined"])
+        sel = np.isin(checked["lifting_status"], CERTIFIED)
         for r in (fixed, checked):
             r["median_dev"], r["max_dev"] = _accuracy(r["lifting_dev"], sel)
         results[n] = {

@@ -347,6 +347,14 @@ def _init_ray(rl: dict) -> bool:
     return True
 
 
+def sampled_steps(result: dict) -> int:
+    """Env steps sampled so far, from one ``algo.train()`` result (top level or under
+    ``env_runners``, by RLlib version)."""
+    er = result.get("env_runners", {})
+    return int(result.get("num_env_steps_sampled_lifetime",
+                          er.get("num_env_steps_sampled_lifetime", 0)))  # fmt: skip
+
+
 def train(cfg: dict, progress: bool = True) -> tuple[list[dict], str]:
     """Train per an ``agents/train.py`` config dict (``engine: rllib``); return (the rows of
     progress.csv, the checkpoint directory).
@@ -395,8 +403,7 @@ def train(cfg: dict, progress: bool = True) -> tuple[list[dict], str]:
         while steps < total:
             res = algo.train()
             er = res.get("env_runners", {})
-            steps = int(res.get("num_env_steps_sampled_lifetime",
-                                er.get("num_env_steps_sampled_lifetime", 0)))  # fmt: skip
+            steps = sampled_steps(res)
             ret = float(er.get("episode_return_mean", float("nan")))
             rows.append({"iteration": res["training_iteration"], "env_steps": steps,
                          "episode_return_mean": ret, "return_per_agent": ret / n_agents,
@@ -507,5 +514,6 @@ __all__ = [
     "make_env",
     "ppo_config",
     "register",
+    "sampled_steps",
     "train",
 ]

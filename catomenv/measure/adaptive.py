@@ -71,6 +71,8 @@ from ..errors import ConfigError
 from .diagnose import PointDiagnostics, diagnose
 
 STATUSES = ("converged", "refined", "locked", "indeterminate", "wedged", "jammed", "budget")
+#: the statuses of a point the program certifies (its force within the tolerance)
+CERTIFIED = ("converged", "refined")
 
 
 @dataclass(frozen=True)

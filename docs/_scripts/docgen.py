@@ -533,20 +533,25 @@ def api_page(page: str, modules: list[str]) -> str:
 # --------------------------------------------------------------------------- results
 
 
-def rl_benchmark_report(rel: str = "rl-benchmark.json") -> str:
-    """The report agents/benchmark.py writes (docs/rl-benchmark.md) for the JSON ``rel``."""
-    d = load(rel)
+def _agents_module(name: str):
+    """``agents.<name>`` of the checkout (the scripts are not part of the installed package)."""
     sys.path[:0] = [str(ROOT), str(ROOT / "agents")]
     try:
         try:
-            bench = importlib.import_module("agents.benchmark")
+            return importlib.import_module(f"agents.{name}")
         except ImportError:
-            bench = importlib.import_module("benchmark")
-        cfg = bench.load_config(str(ROOT / "configs" / "rl_benchmark.yaml"))
-        meta = {k: d.get(k) for k in ("commit", "created", "command")}
-        return bench.report_markdown(cfg, d["tasks"], meta)
+            return importlib.import_module(name)
     finally:
         del sys.path[:2]
+
+
+def rl_benchmark_report(rel: str = "rl-benchmark.json") -> str:
+    """The report agents/benchmark.py writes (docs/rl-benchmark.md) for the JSON ``rel``."""
+    d = load(rel)
+    bench = _agents_module("benchmark")
+    cfg = bench.load_config(str(ROOT / "configs" / "rl_benchmark.yaml"))
+    meta = {k: d.get(k) for k in ("commit", "created", "command")}
+    return bench.report_markdown(cfg, d["tasks"], meta)
 
 
 def speed_vs_error_report(rel: str = "speed-vs-error.json") -> str:
@@ -922,24 +927,6 @@ def rllib_throughput() -> str:
     return ("; inside RLlib PPO " + ", ".join(parts) + " (`--engine rllib`)") if parts else ""
 
 
-def _dem_group(d: dict, task: str, run: str, fidelity: str) -> list:
-    """The DEM check rows of docs/transfer.json of one task, run and fidelity, grouped by
-    size: [(size, rule, policy mean, policy std, seeds above the rule, seeds)]."""
-    groups: dict = {}
-    for r in d.get("dem", []):
-        if (r["task"], r["run"], r["fidelity"]) == (task, run, fidelity):
-            groups.setdefault(r["size"], []).append(r)
-    out = []
-    for size, rs in groups.items():
-        pol = [x["policy"]["return"] for x in rs]
-        rule = rs[0]["rule"]["return"]
-        m = sum(pol) / len(pol)
-        sd = math.sqrt(sum((v - m) ** 2 for v in pol) / len(pol))
-        out.append((size, rule, m, sd, sum(x["policy"]["return"] > x["rule"]["return"]
-                                          for x in rs), len(rs)))  # fmt: skip
-    return out
-
-
 def transfer_summary(links: dict) -> str:
     """The README's sentence on per-catom transfer (docs/transfer.json)."""
     d = load("transfer.json")
@@ -953,19 +940,22 @@ def transfer_summary(links: dict) -> str:
            f"Nz = 6 (energy cost, 5 seeds) beats the fixed rule zero-shot at {len(wins)} of "
            f"{len(sizes)} sizes up to Nz = {sizes[-1]} ({big['runs']['nb']['return']['mean']:.3g}"
            f" against {big['rule']:.3g} there)")
-    fail = _dem_group(d, "pump-lift-energy", "nb-fail-random", "elastic converged")
-    sq = [g for g in _dem_group(d, "square-lift-energy", "nb-200k", "elastic")
-          if g[0] == "Nz=8, Nx=2"]
+    groups = _agents_module("transfer").dem_summary(d.get("dem", []))
+    fail = [g for g in groups if (g["task"], g["run"], g["fidelity"])
+            == ("pump-lift-energy", "nb-fail-random", "elastic converged")]  # fmt: skip
+    sq = [g for g in groups if (g["task"], g["run"], g["fidelity"], g["size"])
+          == ("square-lift-energy", "nb-200k", "elastic", "Nz=8, Nx=2")]  # fmt: skip
     if fail:
-        above = sum(g[4] for g in fail)
-        n = sum(g[5] for g in fail)
+        above = sum(g["above_rule"] for g in fail)
+        n = sum(g["policy"]["n"] for g in fail)
         out += (f"; in the DEM (converged re-check) the pump lift policy trained with random "
                 f"sizes and failed fractions beats it in {above} of {n} seed-size runs, "
                 f"failed modules included")
     if sq:
-        _, rule, m, sd, a, n = sq[0]
+        g = sq[0]
         out += (f", and the square lift policy trained at 4x1 beats it at 8x2 in the elastic "
-                f"DEM ({m:.3g} ± {sd:.2g} against {rule:.3g}, {a} of {n} seeds)")
+                f"DEM ({g['policy']['mean']:.3g} ± {g['policy']['std']:.2g} against "
+                f"{g['rule']:.3g}, {g['above_rule']} of {g['policy']['n']} seeds)")
     return out + f" ([docs/transfer.md]({links['transfer']})).\n"
 
 
